@@ -1,0 +1,38 @@
+# Two commands for a new user: `make demo` (the main job) and `make test`.
+# Each builds what it needs from nothing: a virtual environment in .venv with the pinned
+# dependencies of requirements.txt and this package installed in editable mode.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+# ROS traffic stays on this machine and on a domain of its own (see README, "Isolation").
+ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42}
+
+.PHONY: demo test bench venv clean
+
+demo: $(STAMP)
+	@echo '== The paper defaults (Table 1, Hp = 3, r = 0) =='
+	@$(ROS_ENV) $(BIN)/offline_loop
+	@echo
+	@echo '== The same with Hp = 15 (also in the paper grid, Table 2) =='
+	@$(ROS_ENV) $(BIN)/offline_loop --horizon 15
+
+test: $(STAMP)
+	$(ROS_ENV) $(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python bench/bench_core.py
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg
+	$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 10))' || \
+	  { echo 'Python 3.10 or newer is needed (set PYTHON=...)'; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	touch $@
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info .pytest_cache

@@ -1,0 +1,23 @@
+# Rig A (one wire under a dead weight) with the paper's Table 1 defaults.
+# Values shared by several nodes are set once, for every node, under /**.
+# Doubles are written with a decimal point: ROS refuses an integer for a double parameter.
+/**:
+  ros__parameters:
+    laguerre_pole: 0.9          # a (Table 1)
+    laguerre_order: 5           # N
+    sample_rate: 1000.0         # Hz (paper: 1 kHz)
+    model_input: voltage        # 'voltage' or 'squared' (see README, "Model input")
+
+identifier:
+  ros__parameters:
+    algorithm: directional      # DF-RLS; 'exponential' for the section 4.7 comparison
+    forgetting_factor: 0.5      # lambda (Table 1)
+    dead_zone: 0.001            # eta (Table 1)
+    initial_covariance: 100000.0  # P(0) = 1e5 I (Table 1)
+
+controller:
+  ros__parameters:
+    prediction_horizon: 3       # Hp, samples
+    control_weight: 0.0         # r
+    voltage_min: 0.0            # V
+    voltage_max: 3.0            # V

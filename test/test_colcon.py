@@ -1,0 +1,63 @@
+"""colcon builds the package as a ROS workspace would, in both install modes."""
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from test_packaging import console_scripts
+
+ROOT = Path(__file__).resolve().parents[1]
+IGNORE = shutil.ignore_patterns('.venv', '.git', '__pycache__', '*.egg-info', 'build',
+                                'install', 'log', 'runs', '.pytest_cache')
+
+
+def colcon_executable():
+    found = shutil.which('colcon') or str(Path(sys.executable).parent / 'colcon')
+    if not Path(found).exists():
+        pytest.skip('colcon is not installed (make test installs it)')
+    return found
+
+
+@pytest.mark.colcon
+@pytest.mark.parametrize('symlink', [False, True], ids=['install', 'symlink-install'])
+def test_colcon_build(tmp_path, symlink):
+    colcon = colcon_executable()
+    shutil.copytree(ROOT, tmp_path / 'src' / 'sma_laguerre_control', ignore=IGNORE)
+    command = [colcon, 'build', '--event-handlers', 'console_cohesion+']
+    if symlink:
+        command.append('--symlink-install')
+    env = dict(os.environ, PATH=f'{Path(sys.executable).parent}{os.pathsep}'
+               f'{os.environ.get("PATH", "")}')
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+
+    prefix = tmp_path / 'install' / 'sma_laguerre_control'
+    assert (prefix / 'share/ament_index/resource_index/packages/sma_laguerre_control').is_file()
+    share = prefix / 'share' / 'sma_laguerre_control'
+    assert (share / 'package.xml').is_file()
+    assert sorted(p.name for p in (share / 'config').glob('*.yaml'))
+    assert (share / 'sim').is_dir()
+    scripts = console_scripts()
+    assert scripts, 'setup.py declares no console scripts'
+    for name in scripts:
+        assert (prefix / 'lib' / 'sma_laguerre_control' / name).is_file(), (
+            f'{name} is not where ros2 run looks')
+    # What a ROS user does: source the workspace, then run. The package must come from the
+    # workspace (the venv has its own editable copy, which must not be what runs here).
+    probe = ('import os, sma_laguerre_control as m; '
+             'print(os.path.realpath(m.__file__))')
+    script = prefix / 'lib' / 'sma_laguerre_control' / next(iter(scripts))
+    ran = subprocess.run(
+        ['bash', '-c', f'. install/local_setup.bash && python -c "{probe}" && "{script}" --help'],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert ran.returncode == 0, ran.stderr
+    imported = Path(ran.stdout.splitlines()[0])
+    expected = tmp_path / ('src' if symlink else 'install')
+    assert expected in imported.parents, f'imported {imported}, expected under {expected}'
+    if symlink:  # data files are links into the build tree, so edits in src are live
+        assert next((share / 'config').glob('*.yaml')).is_symlink()
