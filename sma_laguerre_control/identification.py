@@ -1,0 +1,275 @@
+"""
+Recursive least squares identification of the Laguerre weights (paper, section 2.3).
+
+Two algorithms with one interface, ``update(l, y) -> weights``:
+
+``DirectionalForgettingRLS``
+    The paper's DF-RLS (eqs. 11-14, after Bittanti et al.): information is forgotten only along
+    the excited direction ``l(t)``, and not at all while ``||l(t)|| < eta`` (dead zone), so the
+    covariance P cannot wind up in closed loop. The information matrix ``R = P^-1`` is updated
+    alongside P (eq. 14), as the paper does.
+``ExponentialForgettingRLS``
+    Standard RLS with exponential forgetting, the algorithm the paper compares against
+    (section 4.7, lambda = 0.99): every direction is forgotten at every sample, so directions
+    that are not excited wind up (P grows as lambda^-t) and the weights burst.
+
+Timing convention: at sample t the regressor is the Laguerre state ``l(t)`` (driven by the
+inputs up to t-1) and ``y(t)`` is the output measured at t, so the model is
+``y(t) ~ C^T l(t)``.
+
+Initial weights (the paper: "zero, except c0, to avoid singularity in the controller's gains";
+its value is not given). Decision: ``c0 = [1e-3, 0, ..., 0]``, ``DEFAULT_INITIAL_WEIGHT``.
+Reason: the sign must be that of the plant gain (condition 45: heating contracts the wire and
+lifts the load, so positive), and the magnitude should be the plant's: the model's static gain
+is then ``c0 sqrt(1 - a^2) / (1 - a)``, about 4.4 mm/V at a = 0.9, the order of a 200 um wire's
+stroke per volt (4.2 mm over 0..3 V). With P(0) = 1e5 I the first excited samples overwrite it
+within milliseconds, so it only matters for the first commands, which it keeps finite and of
+the right sign. Pass ``c0`` to choose otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_INITIAL_WEIGHT = 1e-3
+"""Default value of c0[0], in output units per model-input unit (m/V by default)."""
+
+
+def _initial_weights(n: int, c0: ArrayLike | None) -> FloatArray:
+    if c0 is None:
+        weights = np.zeros(n)
+        weights[0] = DEFAULT_INITIAL_WEIGHT
+        return weights
+    weights = np.array(c0, dtype=float).reshape(-1)
+    if weights.shape != (n,) or not np.all(np.isfinite(weights)):
+        raise ValueError(f'c0 must be {n} finite numbers, got {c0!r}')
+    return weights
+
+
+def _readonly(array: FloatArray) -> FloatArray:
+    view = array.view()
+    view.setflags(write=False)
+    return view
+
+
+class _RecursiveLeastSquares:
+    """State and read access shared by the two algorithms."""
+
+    def __init__(self, n: int, forgetting: float, p0: float, c0: ArrayLike | None) -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f'model order n must be an integer >= 1, got {n!r}')
+        if not math.isfinite(p0) or p0 <= 0.0:
+            raise ValueError(f'p0 (P(0) = p0 I) must be finite and > 0, got {p0!r}')
+        self._n = int(n)
+        self._p0 = float(p0)
+        self._c0 = _initial_weights(self._n, c0)
+        self.forgetting = forgetting
+        self._weights = self._c0.copy()
+        self._p = np.eye(self._n) * self._p0
+        self._r = np.eye(self._n) / self._p0
+        self._pl = np.zeros(self._n)
+        self._rl = np.zeros(self._n)
+        self._outer = np.zeros((self._n, self._n))
+        self._error = 0.0
+        self._views = (_readonly(self._weights), _readonly(self._p), _readonly(self._r))
+
+    @property
+    def forgetting(self) -> float:
+        """Return the forgetting factor lambda, in (0, 1]; may be changed between updates."""
+        return self._forgetting
+
+    @forgetting.setter
+    def forgetting(self, value: float) -> None:
+        if not math.isfinite(value) or not 0.0 < value <= 1.0:
+            raise ValueError(f'forgetting factor must lie in (0, 1], got {value!r}')
+        self._forgetting = float(value)
+
+    @property
+    def n(self) -> int:
+        """Return the number of weights."""
+        return self._n
+
+    @property
+    def weights(self) -> FloatArray:
+        """Return the current weights C(t) (read-only view)."""
+        return self._views[0]
+
+    @property
+    def P(self) -> FloatArray:  # noqa: N802 (the paper's name)
+        """Covariance matrix of the last update (read-only view)."""
+        return self._views[1]
+
+    @property
+    def R(self) -> FloatArray:  # noqa: N802 (the paper's name)
+        """Information matrix of the last update, kept equal to the inverse of P (read-only)."""
+        return self._views[2]
+
+    @property
+    def prediction_error(self) -> float:
+        """Return the a-priori identification error y(t) - l(t)^T C(t-1) of the last update."""
+        return self._error
+
+    def reset(self) -> None:
+        """Return to the initial weights and P(0) = p0 I."""
+        self._weights[:] = self._c0
+        self._p.fill(0.0)
+        np.fill_diagonal(self._p, self._p0)
+        self._r.fill(0.0)
+        np.fill_diagonal(self._r, 1.0 / self._p0)
+        self._error = 0.0
+
+    def _a_priori_error(self, regressor: FloatArray, y: float) -> float:
+        if regressor.shape != (self._n,):
+            raise ValueError(
+                f'regressor must have shape ({self._n},), got {regressor.shape}')
+        error = y - float(regressor @ self._weights)
+        if not math.isfinite(error):
+            if math.isfinite(y) and np.all(np.isfinite(regressor)):
+                raise FloatingPointError(
+                    'identifier weights are no longer finite; reset() the identifier')
+            raise ValueError(
+                f'identification refused a non-finite sample (y={y!r}, regressor={regressor!r});'
+                ' weights and covariance are unchanged')
+        return error
+
+    def _rank_one_update(self, regressor: FloatArray, error: float, forgetting: float) -> None:
+        """Apply P <- (P - P l l^T P / (f + l^T P l)) and C <- C + P(t) l e (eqs. 11-12)."""
+        np.matmul(self._p, regressor, out=self._pl)
+        denominator = forgetting + float(regressor @ self._pl)
+        if not math.isfinite(denominator):
+            raise FloatingPointError(
+                'covariance P overflowed: forgetting wound it up along a direction that was not'
+                ' excited; weights are unchanged, reset() the identifier')
+        np.outer(self._pl, self._pl, out=self._outer)
+        self._outer /= denominator
+        self._p -= self._outer
+        # P(t) l(t) = P_bar l / (f + l^T P_bar l): the gain of eq. 11.
+        self._pl *= error / denominator
+        self._weights += self._pl
+
+
+class DirectionalForgettingRLS(_RecursiveLeastSquares):
+    """
+    The paper's directional-forgetting RLS (eqs. 11-14).
+
+    Parameters
+    ----------
+    n:
+        The number of Laguerre weights N.
+    forgetting:
+        lambda in (0, 1]; the paper uses 0.5 (Table 1). Along the excited direction, a memory
+        of about 1 / (1 - lambda) samples.
+    dead_zone:
+        eta >= 0: no forgetting while ||l(t)|| < eta (eqs. 13-14); the paper uses 1e-3. Choose it
+        above the Laguerre-filtered sensor noise.
+    p0:
+        P(0) = p0 I, R(0) = I / p0; the paper uses 1e5.
+    c0:
+        The initial weights; default: ``DEFAULT_INITIAL_WEIGHT`` in c0[0], zeros elsewhere.
+
+    """
+
+    def __init__(self, n: int, forgetting: float = 0.5, dead_zone: float = 1e-3,
+                 p0: float = 1e5, c0: ArrayLike | None = None) -> None:
+        super().__init__(n, forgetting, p0, c0)
+        self.dead_zone = dead_zone
+        self._forgot = False
+
+    @property
+    def dead_zone(self) -> float:
+        """Return the dead zone eta on the regressor norm."""
+        return self._dead_zone
+
+    @dead_zone.setter
+    def dead_zone(self, value: float) -> None:
+        if not math.isfinite(value) or value < 0.0:
+            raise ValueError(f'dead zone eta must be finite and >= 0, got {value!r}')
+        self._dead_zone = float(value)
+
+    @property
+    def forgot(self) -> bool:
+        """Return whether the last update applied forgetting: ||l|| >= eta, not the dead zone."""
+        return self._forgot
+
+    def update(self, regressor: FloatArray, y: float) -> FloatArray:
+        """
+        Update with the regressor l(t) and the measurement y(t); return C(t) (read-only).
+
+        Raises
+        ------
+        ValueError
+            If the regressor has the wrong shape or the sample is not finite; nothing changes.
+        FloatingPointError
+            If the covariance or the weights are no longer finite (only exponential forgetting
+            can get there: about 70 s at 1 kHz with lambda = 0.99 and a direction not excited).
+
+        """
+        error = self._a_priori_error(regressor, y)
+        self._error = error
+        lam = self._forgetting
+        norm_sq = float(regressor @ regressor)
+        self._forgot = norm_sq >= self._dead_zone * self._dead_zone and norm_sq > 0.0
+        if self._forgot and lam < 1.0:
+            np.matmul(self._r, regressor, out=self._rl)
+            information = float(regressor @ self._rl)
+            # Eq. 13: P_bar = P + (1 - lambda) / lambda * l l^T / (l^T R l).
+            np.outer(regressor, regressor, out=self._outer)
+            self._outer *= (1.0 - lam) / (lam * information)
+            self._p += self._outer
+            # Eq. 14: R <- (I - M) R = R - (1 - lambda) R l l^T R / (l^T R l).
+            np.outer(self._rl, self._rl, out=self._outer)
+            self._outer *= (1.0 - lam) / information
+            self._r -= self._outer
+        # Eq. 14: R(t) = (I - M) R(t-1) + l l^T.
+        np.outer(regressor, regressor, out=self._outer)
+        self._r += self._outer
+        # Eqs. 11-12.
+        self._rank_one_update(regressor, error, 1.0)
+        return self._views[0]
+
+
+class ExponentialForgettingRLS(_RecursiveLeastSquares):
+    """
+    Standard RLS with exponential forgetting (the paper's comparison, section 4.7).
+
+    Parameters
+    ----------
+    n:
+        The number of Laguerre weights N.
+    forgetting:
+        lambda in (0, 1]; the paper compares with 0.99.
+    p0:
+        P(0) = p0 I, R(0) = I / p0.
+    c0:
+        The initial weights; default as for ``DirectionalForgettingRLS``.
+
+    """
+
+    def __init__(self, n: int, forgetting: float = 0.99, p0: float = 1e5,
+                 c0: ArrayLike | None = None) -> None:
+        super().__init__(n, forgetting, p0, c0)
+
+    def update(self, regressor: FloatArray, y: float) -> FloatArray:
+        """
+        Update with l(t) and y(t); return C(t) (read-only).
+
+        Raises as ``DirectionalForgettingRLS.update``. Without excitation along some direction,
+        P grows as lambda^-t there and overflows after about ln(1e303 / p0) / -ln(lambda)
+        samples (about 69 000 for lambda = 0.99, p0 = 1e5): then FloatingPointError.
+        """
+        error = self._a_priori_error(regressor, y)
+        self._error = error
+        lam = self._forgetting
+        # R(t) = lambda R(t-1) + l l^T
+        self._r *= lam
+        np.outer(regressor, regressor, out=self._outer)
+        self._r += self._outer
+        # P(t) = (P - P l l^T P / (lambda + l^T P l)) / lambda
+        self._rank_one_update(regressor, error, lam)
+        self._p /= lam
+        return self._views[0]

@@ -1,0 +1,126 @@
+"""The offline closed loop on the first-order test plant."""
+
+import numpy as np
+import pytest
+
+from sma_laguerre_control.control import LawStatus
+from sma_laguerre_control.loop import ClosedLoop, LoopSettings
+from sma_laguerre_control.plant import FirstOrderPlant
+
+DT = 1e-3
+PLANT_MAX = 3e-3  # gain 1 mm/V at the 3 V limit
+
+
+def steps(*levels_and_seconds):
+    """Build a reference from (level in m, duration in s) pairs."""
+    return np.concatenate([np.full(int(round(s / DT)), level) for level, s in levels_and_seconds])
+
+
+def settled_error(result, end, window=1.0):
+    """Mean tracking error over the `window` seconds before sample `end`."""
+    span = slice(end - int(window / DT), end)
+    return float(np.mean(result.reference[span] - result.output[span]))
+
+
+def test_paper_defaults_reach_a_step_without_steady_state_error():
+    result = ClosedLoop(LoopSettings()).run(FirstOrderPlant(), steps((2e-3, 10.0)))
+    assert abs(settled_error(result, len(result.output))) < 1e-6 * 2e-3
+    assert np.all((result.command >= 0.0) & (result.command <= 3.0))
+    assert result.saturated_share > 0.0  # the start of the step saturates at 3 V
+
+
+# Wrong models that still meet the paper's conditions: 5x and 10x the gain, another shape.
+@pytest.mark.parametrize('c0', [[5e-3, 0, 0, 0, 0], [1e-2, 0, 0, 0, 0],
+                                [3e-4, 2e-4, 1e-4, 5e-5, 0]])
+def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
+    settings = LoopSettings(identify=False, c0=c0)
+    result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 30.0), (1e-3, 30.0)))
+    for end in (30_000, 60_000):
+        assert abs(settled_error(result, end)) < 1e-6 * 1e-3, end
+
+
+def test_model_that_breaks_the_stability_condition_cycles_within_the_limits():
+    """Section 3.3: for this model Hp = 3 is too short (eq. 25 has |z| > 1)."""
+    c0 = np.array([2e-4, -1e-4, 3e-4, 0, 1e-4])
+    loop = ClosedLoop(LoopSettings(identify=False, c0=c0))
+    assert loop.law.model_loop_radius(c0) > 1.0
+    result = loop.run(FirstOrderPlant(), steps((2e-3, 20.0)))
+    assert abs(settled_error(result, 20_000)) > 0.01 * 2e-3  # no convergence
+    assert result.saturated_share > 0.2  # a limit cycle against the limits ...
+    assert result.command.min() >= 0.0 and result.command.max() <= 3.0  # ... inside them
+    loop.law.horizon = 30
+    assert loop.law.model_loop_radius(c0) < 1.0  # a longer horizon restores the condition
+
+
+def test_noisy_plant_tracks_in_the_mean():
+    plant = FirstOrderPlant(noise_std=2e-6, seed=3)
+    settings = LoopSettings(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    result = ClosedLoop(settings).run(plant, steps((1.5e-3, 10.0)))
+    assert abs(settled_error(result, len(result.output), window=5.0)) < 0.01 * 1.5e-3
+
+
+def test_saturation_does_not_wind_up():
+    """Unreachable reference for 10 s (the law sits at 3 V), then a reachable one."""
+    settings = LoopSettings(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    result = ClosedLoop(settings).run(FirstOrderPlant(), steps((5e-3, 10.0), (1e-3, 10.0)))
+    before = result.command[9_000:10_000]
+    assert np.all(before == 3.0)
+    change = 10_000
+    # The command leaves the upper limit at once: nothing was integrated during saturation.
+    assert result.command[change + 1] < 3.0
+    assert abs(settled_error(result, 20_000)) < 1e-3 * 1e-3
+
+
+def test_driving_the_filter_with_the_unsaturated_command_would_wind_up():
+    """The control: the same run, filter fed u before saturation, leaves 3 V much later."""
+
+    class UnsaturatedFilterLoop(ClosedLoop):
+        def step(self, measurement, reference):
+            state = self.filter.advance(self.law.unsaturated)
+            self.command = self.law.compute(reference, measurement, state,
+                                            self.identifier.weights)
+            return self.command
+
+    settings = LoopSettings(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    reference = steps((5e-3, 10.0), (1e-3, 10.0))
+    wound = UnsaturatedFilterLoop(settings).run(FirstOrderPlant(), reference)
+    below = np.nonzero(wound.command[10_000:] < 3.0)[0]
+    leaves = int(below[0]) if below.size else 10_000
+    assert leaves > 100
+
+
+def test_r_positive_leaves_the_predicted_offset():
+    weights = [5e-3, 0, 0, 0, 0]
+    r = 2e-5
+    settings = LoopSettings(identify=False, c0=weights, control_weight=r)
+    loop = ClosedLoop(settings)
+    result = loop.run(FirstOrderPlant(), steps((1e-3, 20.0)))
+    phi, _ = loop.law.gains(np.array(weights))
+    u_ss = float(np.mean(result.command[-1000:]))
+    assert settled_error(result, 20_000) == pytest.approx(r * u_ss / phi, rel=0.02)
+    assert settled_error(result, 20_000) > 0.05 * 1e-3  # a visible offset
+
+
+def test_wrong_sign_goes_to_a_limit_and_is_reported():
+    settings = LoopSettings(identify=False, c0=[-1e-3, 0, 0, 0, 0])
+    result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 2.0)))
+    assert np.all((result.status & int(LawStatus.SIGN_VIOLATED)) != 0)
+    assert np.all(result.command[10:] == 0.0)
+
+
+def test_run_records_consistent_signals():
+    loop = ClosedLoop(LoopSettings(order=2))
+    result = loop.run(FirstOrderPlant(), steps((1e-3, 1.0)))
+    assert result.weights.shape == (1000, 2)
+    np.testing.assert_allclose(result.time[:2], [DT, 2 * DT])
+    np.testing.assert_array_equal(result.weights[-1], loop.identifier.weights)
+    assert np.all(np.isfinite(result.phi))
+
+
+def test_exponential_forgetting_and_squared_input_are_selectable():
+    for settings in (LoopSettings(algorithm='exponential', forgetting=0.99),
+                     LoopSettings(model_input='squared')):
+        result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 10.0)))
+        assert abs(settled_error(result, 10_000)) < 1e-4 * 2e-3
+    with pytest.raises(ValueError, match='algorithm'):
+        ClosedLoop(LoopSettings(algorithm='kalman'))
