@@ -1,0 +1,63 @@
+"""
+Benchmark: the cost of one sample of each core object, and of a whole offline loop sample.
+
+Prints figures (median of repeated runs, microseconds per call); asserts nothing. Run with
+``make bench``. The 1 kHz budget is 1000 us per sample for everything the loop does.
+"""
+
+import statistics
+import timeit
+
+import numpy as np
+
+from sma_laguerre_control.control import PredictiveLaw
+from sma_laguerre_control.identification import (
+    DirectionalForgettingRLS, ExponentialForgettingRLS)
+from sma_laguerre_control.laguerre import LaguerreFilter
+from sma_laguerre_control.loop import ClosedLoop, LoopSettings
+from sma_laguerre_control.plant import FirstOrderPlant
+
+CALLS = 20_000
+REPEATS = 7
+
+
+def per_call_us(function) -> float:
+    """Return the median time of one call in microseconds."""
+    times = timeit.repeat(function, number=CALLS, repeat=REPEATS)
+    return statistics.median(times) / CALLS * 1e6
+
+
+def main() -> None:
+    """Print the figures."""
+    rng = np.random.default_rng(0)
+    print(f'{"what":<44} {"N=2":>8} {"N=5":>8}  (us per call, median of {REPEATS})')
+    rows: dict[str, list[float]] = {}
+    for n in (2, 5):
+        filt = LaguerreFilter(0.9, n)
+        inputs = iter(np.tile(rng.uniform(0, 3, 1000), 1000).tolist())
+        rows.setdefault('LaguerreFilter.advance', []).append(
+            per_call_us(lambda: filt.advance(next(inputs))))
+        state = filt.state.copy()
+        # Excited regressors (a random staircase through the filter): a constant one would wind
+        # exponential forgetting up until P overflows.
+        regressors = [filt.advance(u).copy() for u in np.repeat(rng.uniform(0, 3, 200), 50)]
+        for cls, label in ((DirectionalForgettingRLS, 'DirectionalForgettingRLS.update'),
+                           (ExponentialForgettingRLS, 'ExponentialForgettingRLS.update')):
+            rls = cls(n)
+            samples = iter(regressors * (CALLS * REPEATS // len(regressors) + 1))
+            rows.setdefault(label, []).append(
+                per_call_us(lambda: rls.update(next(samples), 1e-3)))
+        law = PredictiveLaw(filt.A, filt.B, 3)
+        weights = np.full(n, 1e-4)
+        rows.setdefault('PredictiveLaw.compute', []).append(
+            per_call_us(lambda: law.compute(2e-3, 1e-3, state, weights)))
+        loop = ClosedLoop(LoopSettings(order=n))
+        plant = FirstOrderPlant()
+        rows.setdefault('ClosedLoop.step (filter + DF-RLS + law)', []).append(
+            per_call_us(lambda: loop.step(plant.step(loop.command, 1e-3), 2e-3)))
+    for label, values in rows.items():
+        print(f'{label:<44} {values[0]:8.2f} {values[1]:8.2f}')
+
+
+if __name__ == '__main__':
+    main()
