@@ -10,6 +10,7 @@ PACKAGE = 'sma_laguerre_control'
 # Console scripts: one place. `ros2 run sma_laguerre_control NAME` finds them under
 # lib/sma_laguerre_control after `colcon build` (see setup.cfg); `pip install` puts them on PATH.
 CONSOLE_SCRIPTS = [
+    'characterize = sma_laguerre_control.characterize:main',
     'offline_loop = sma_laguerre_control.offline_loop:main',
 ]
 

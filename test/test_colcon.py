@@ -50,14 +50,20 @@ def test_colcon_build(tmp_path, symlink):
     # What a ROS user does: source the workspace, then run. The package must come from the
     # workspace (the venv has its own editable copy, which must not be what runs here).
     probe = ('import os, sma_laguerre_control as m; '
-             'print(os.path.realpath(m.__file__))')
-    script = prefix / 'lib' / 'sma_laguerre_control' / next(iter(scripts))
+             'from sma_laguerre_control.plant import load_rig; '
+             'print(os.path.realpath(m.__file__)); '
+             "print(os.path.realpath(load_rig('single_wire').path))")
+    helps = ' && '.join(f'"{prefix / "lib" / "sma_laguerre_control" / name}" --help > /dev/null'
+                        for name in scripts)
     ran = subprocess.run(
-        ['bash', '-c', f'. install/local_setup.bash && python -c "{probe}" && "{script}" --help'],
-        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+        ['bash', '-c', f'. install/local_setup.bash && python -c "{probe}" && {helps}'],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
     assert ran.returncode == 0, ran.stderr
-    imported = Path(ran.stdout.splitlines()[0])
+    imported, rig_file = (Path(line) for line in ran.stdout.splitlines()[:2])
     expected = tmp_path / ('src' if symlink else 'install')
     assert expected in imported.parents, f'imported {imported}, expected under {expected}'
+    # The scenario files are found from the installed package, without the ament index.
+    assert expected in rig_file.parents, f'rig file {rig_file}, expected under {expected}'
+    assert (share / 'sim' / 'rigs' / 'single_wire.yaml').is_file()
     if symlink:  # data files are links into the build tree, so edits in src are live
         assert next((share / 'config').glob('*.yaml')).is_symlink()

@@ -1,0 +1,82 @@
+"""Scenario files: the shipped ones load; broken ones are refused naming the key."""
+
+from pathlib import Path
+
+import pytest
+from sma_laguerre_control.plant import load_disturbances, load_rig, ScenarioError
+from sma_laguerre_control.plant.scenario import SCHEMAS, sim_directory
+import yaml
+
+SIM = Path(__file__).resolve().parents[1] / 'sim'
+
+
+def test_shipped_rigs_load_with_a_source_for_every_value():
+    for name, kind in (('single_wire', 'single_wire'), ('antagonistic', 'antagonistic')):
+        rig = load_rig(name)
+        assert rig.kind == kind
+        expected = sum(len(keys) for keys in SCHEMAS[kind].values())
+        assert len(rig.sources) == expected
+        assert all(source.strip() for source in rig.sources.values())
+    assert load_rig('single_wire').wire.length == 0.21
+
+
+def test_sim_directory_is_found_and_can_be_overridden(monkeypatch, tmp_path):
+    assert sim_directory() == SIM
+    monkeypatch.setenv('SMA_LAGUERRE_CONTROL_SIM', str(tmp_path))
+    assert sim_directory() == tmp_path
+    with pytest.raises(ScenarioError, match='does not exist'):
+        sim_directory(tmp_path / 'missing')
+
+
+def broken(tmp_path, edit):
+    document = yaml.safe_load((SIM / 'rigs' / 'single_wire.yaml').read_text())
+    edit(document)
+    path = tmp_path / 'rig.yaml'
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+@pytest.mark.parametrize('edit, message', [
+    (lambda d: d['wire'].update(colour={'value': 1.0, 'unit': '1', 'source': 'x'}),
+     'unknown key wire.colour'),
+    (lambda d: d['wire'].pop('latent_heat'), 'missing key wire.latent_heat'),
+    (lambda d: d['wire']['length'].update(unit='mm'), "wire.length.unit must be 'm'"),
+    (lambda d: d['wire']['length'].update(value=21.0), r'wire.length.value = 21.0 m is out of'),
+    (lambda d: d['wire']['density'].update(value='87.0e6'), 'density.value must be a finite'),
+    (lambda d: d['load']['mass'].update(source=' '), 'load.mass.source must name'),
+    (lambda d: d['wire']['length'].pop('source'), r"wire.length: missing \['source'\]"),
+    (lambda d: d.pop('sensor'), "missing section 'sensor'"),
+    (lambda d: d.update(extra={}), "unknown section 'extra'"),
+    (lambda d: d.update(kind='trampoline'), 'kind must be one of'),
+    (lambda d: d['wire']['martensite_start'].update(value=70.0), 'Mf < Ms <= As < Af'),
+])
+def test_broken_rig_file_is_refused_naming_the_key(tmp_path, edit, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_rig(broken(tmp_path, edit))
+
+
+def test_unreadable_and_invalid_yaml_are_refused(tmp_path):
+    with pytest.raises(ScenarioError, match='cannot read'):
+        load_rig(tmp_path / 'nothing.yaml')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('wire: [unclosed')
+    with pytest.raises(ScenarioError, match='not valid YAML'):
+        load_rig(bad)
+
+
+def test_disturbance_schedule_loads_and_broken_ones_are_refused(tmp_path):
+    schedule = load_disturbances('air_blow')
+    assert schedule.events[0].air_speed == 0.15
+    cases = [
+        ({'start': 10.0, 'end': 5.0, 'air_speed': 0.1}, 'start must be before end'),
+        ({'start': 0.0, 'end': 5.0}, 'neither air_speed'),
+        ({'start': 0.0, 'end': 5.0, 'air_speed': 50.0}, r'events\[0\].air_speed = 50.0'),
+        ({'start': 0.0, 'end': 5.0, 'wind': 1.0}, r'unknown key events\[0\].wind'),
+        ({'end': 5.0, 'air_speed': 1.0}, r'missing key events\[0\].start'),
+    ]
+    for event, message in cases:
+        path = tmp_path / 'schedule.yaml'
+        path.write_text(yaml.safe_dump({'kind': 'disturbances', 'source': 'test',
+                                        'events': [event]}))
+        with pytest.raises(ScenarioError, match=message):
+            load_disturbances(path)
