@@ -1,13 +1,16 @@
 """The simulated rigs: the figures the paper's rigs show, the API, refusals, disturbances."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from sma_laguerre_control import characterization as ch
+from sma_laguerre_control.control import LawStatus
+from sma_laguerre_control.loop import ClosedLoop
 from sma_laguerre_control.plant import (
-    AntagonisticPair, load_disturbances, load_rig, Sensor, SingleWire)
+    AntagonisticPair, load_disturbances, load_rig, MeasuredPlant, Sensor, SingleWire)
 
 DT = 1e-3
 
@@ -190,3 +193,25 @@ def test_rigs_refuse_the_wrong_kind_of_parameters():
         SingleWire(load_rig('antagonistic'))
     with pytest.raises(ValueError, match='antagonistic'):
         AntagonisticPair(load_rig('single_wire'))
+
+
+def measured_rig_a(thermal_expansion=None, seed=0):
+    rig = load_rig('single_wire')
+    if thermal_expansion is not None:
+        rig = dataclasses.replace(
+            rig, wire=dataclasses.replace(rig.wire, thermal_expansion=thermal_expansion))
+    return MeasuredPlant(SingleWire(rig), rig.make_sensor(seed))
+
+
+def test_paper_defaults_track_a_step_on_rig_a():
+    result = ClosedLoop().run(measured_rig_a(), np.full(30_000, 2e-3))
+    assert float(np.mean(result.output[-1000:])) == pytest.approx(2e-3, rel=0.02)
+
+
+def test_thermal_expansion_deadlocks_the_start_as_documented():
+    """With the data sheet's expansion, heating first lengthens the wire: a negative gain."""
+    result = ClosedLoop().run(measured_rig_a(thermal_expansion=1e-5), np.full(10_000, 2e-3))
+    violated = (result.status & int(LawStatus.SIGN_VIOLATED)) != 0
+    assert violated[-5000:].all()
+    assert np.all(result.command[-5000:] == 0.0)  # held at 0 V: no excitation, no recovery
+    assert abs(float(np.mean(result.output[-1000:]))) < 1e-4

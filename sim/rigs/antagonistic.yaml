@@ -19,7 +19,7 @@ wire:
   max_transformation_strain: {value: 0.04, unit: '1', source: "Dynalloy: 2 to 6 % recoverable, 3 to 5 % for long life; 4 % is rig B's cumulated strain"}
   orientation_stress_start: {value: 0.0, unit: Pa, source: "assumption: orientation grows from zero stress"}
   orientation_stress_finish: {value: 190.0e+6, unit: Pa, source: "assumption: 87 MPa orients 46 %, i.e. 1.8 % strain: the paper's 2 %, 4.2 mm stroke"}
-  thermal_expansion: {value: 1.0e-5, unit: 1/K, source: "Dynalloy: 6.6e-6 (martensite) to 11e-6 (austenite)"}
+  thermal_expansion: {value: 0.0, unit: 1/K, source: "off: not in the reference model; Dynalloy 6.6e-6 to 11e-6 lengthens the wire before As, a negative gain that deadlocks the controller at start (README)"}
   resistance_martensite: {value: 6.6, unit: ohm, source: "Dynalloy: 31.5 ohm/m for 0.008 in wire, times 21 cm"}
   resistivity_ratio_austenite: {value: 0.9, unit: '1', source: "assumption: measured self-sensing rigs see resistance fall on contraction (Dynalloy lists the opposite order)"}
   lead_resistance: {value: 1.4, unit: ohm, source: "paper's measured 8 ohm at room temperature minus the wire's 6.6 ohm"}

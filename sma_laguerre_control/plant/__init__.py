@@ -18,7 +18,7 @@ Every single-input plant has ``step(u, dt) -> y``: apply the input u (V) for dt 
 from .linear import FirstOrderPlant
 from .rigs import AntagonisticPair, SingleWire
 from .scenario import load_disturbances, load_rig, ScenarioError
-from .sensor import Sensor
+from .sensor import MeasuredPlant, Sensor
 
 __all__ = ['AntagonisticPair', 'FirstOrderPlant', 'load_disturbances', 'load_rig',
-           'ScenarioError', 'Sensor', 'SingleWire']
+           'MeasuredPlant', 'ScenarioError', 'Sensor', 'SingleWire']

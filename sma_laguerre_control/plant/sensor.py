@@ -57,3 +57,20 @@ class Sensor:
         if self.resolution:
             value = round(value / self.resolution) * self.resolution
         return value
+
+
+class MeasuredPlant:
+    """
+    A single-input rig seen through its sensor: ``step(u, dt)`` returns the measurement.
+
+    This is what a controller sees (the offline loop and the experiments use it); the true
+    displacement stays available as ``rig.displacement``.
+    """
+
+    def __init__(self, rig, sensor: Sensor) -> None:
+        self.rig = rig
+        self.sensor = sensor
+
+    def step(self, u: float, dt: float) -> float:
+        """Apply u for dt seconds and return the measured output."""
+        return self.sensor.measure(self.rig.step(u, dt))
