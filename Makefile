@@ -11,12 +11,10 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_I
 
 .PHONY: demo test bench venv clean
 
+RIG ?= single_wire
+
 demo: $(STAMP)
-	@echo '== The paper defaults (Table 1, Hp = 3, r = 0) =='
-	@$(ROS_ENV) $(BIN)/offline_loop
-	@echo
-	@echo '== The same with Hp = 15 (also in the paper grid, Table 2) =='
-	@$(ROS_ENV) $(BIN)/offline_loop --horizon 15
+	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.demo --rig $(RIG)
 
 test: $(STAMP)
 	$(ROS_ENV) $(BIN)/python -m pytest

@@ -10,6 +10,12 @@ PACKAGE = 'sma_laguerre_control'
 # Console scripts: one place. `ros2 run sma_laguerre_control NAME` finds them under
 # lib/sma_laguerre_control after `colcon build` (see setup.cfg); `pip install` puts them on PATH.
 CONSOLE_SCRIPTS = [
+    'plant = sma_laguerre_control.nodes.plant:main',
+    'identifier = sma_laguerre_control.nodes.identifier:main',
+    'controller = sma_laguerre_control.nodes.controller:main',
+    'antagonistic_split = sma_laguerre_control.nodes.antagonistic_split:main',
+    'reference_generator = sma_laguerre_control.nodes.reference_generator:main',
+    'recorder = sma_laguerre_control.nodes.recorder:main',
     'characterize = sma_laguerre_control.characterize:main',
     'offline_loop = sma_laguerre_control.offline_loop:main',
 ]

@@ -6,7 +6,14 @@
     laguerre_pole: 0.9          # a (Table 1)
     laguerre_order: 5           # N
     sample_rate: 1000.0         # Hz (paper: 1 kHz)
-    model_input: voltage        # 'voltage' or 'squared' (see README, "Model input")
+    model_input: voltage        # 'voltage' or 'squared' (README, "Model input")
+    time_mode: realtime         # 'realtime' or 'lockstep' (make demo uses lockstep)
+
+plant:
+  ros__parameters:
+    rig: single_wire            # sim/rigs/single_wire.yaml
+    backend: simulation
+    seed: 0
 
 identifier:
   ros__parameters:
@@ -21,3 +28,14 @@ controller:
     control_weight: 0.0         # r
     voltage_min: 0.0            # V
     voltage_max: 3.0            # V
+    reference_min: 0.0          # m
+    reference_max: 0.0055       # m: the stroke
+    measurement_timeout: 0.5    # s
+
+reference_generator:
+  ros__parameters:
+    profile: variable_steps     # sim/references/variable_steps.yaml
+
+recorder:
+  ros__parameters:
+    storage: mcap

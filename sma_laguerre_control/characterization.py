@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from .control import split_by_sign
 from .plant import AntagonisticPair, SingleWire
 from .plant.scenario import load_rig, Rig
 
@@ -81,11 +82,6 @@ class PairRecord:
     temperature_right: np.ndarray
 
 
-def split(command: float) -> tuple[float, float]:
-    """Split a signed command by its sign into (left, right) voltages (paper 4.8)."""
-    return (-command, 0.0) if command < 0.0 else (0.0, command)
-
-
 def run_pair(commands: np.ndarray, rig: AntagonisticPair | None = None) -> PairRecord:
     """Apply a signed command per sample to rig B (split by sign) and record it."""
     rig = rig or AntagonisticPair()
@@ -94,7 +90,7 @@ def run_pair(commands: np.ndarray, rig: AntagonisticPair | None = None) -> PairR
     t_left = np.empty(n)
     t_right = np.empty(n)
     for k in range(n):
-        left, right = split(float(commands[k]))
+        left, right = split_by_sign(float(commands[k]))
         x[k] = rig.step(left, right, DT)
         t_left[k] = rig.left.temperature
         t_right[k] = rig.right.temperature

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from . import analysis
 from .control import LawStatus
 from .loop import ALGORITHMS, ClosedLoop, LoopResult, LoopSettings
 from .model_input import ModelInput
@@ -49,32 +50,19 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def report(result: LoopResult, step_samples: int, dt: float) -> list[str]:
-    """Return the table rows, one per step, and a summary line."""
-    rows = [f'{"step":>4} {"ref mm":>7} {"end mm":>8} {"error %":>8} {"settled s":>9} '
-            f'{"sat %":>6} {"guard %":>7} {"sign viol %":>11}']
-    steps = len(result.reference) // step_samples
-    for i in range(steps):
-        span = slice(i * step_samples, (i + 1) * step_samples)
-        y = result.output[span]
-        ref = float(result.reference[span][0])
-        previous = float(result.reference[i * step_samples - 1]) if i else 0.0
-        band = 0.05 * abs(ref - previous) if ref != previous else 0.05 * abs(ref)
-        tail = float(np.mean(y[-int(1.0 / dt):]))
-        outside = np.nonzero(np.abs(y - ref) > band)[0]
-        settled = (outside[-1] + 1) * dt if outside.size else 0.0
-        settled_text = f'{settled:9.2f}' if settled < len(y) * dt else f'{"no":>9}'
-        status = result.status[span]
-
-        def share(flags: LawStatus, status: np.ndarray = status) -> float:
-            return 100.0 * float(np.mean((status & int(flags)) != 0))
-
-        rows.append(
-            f'{i + 1:4d} {ref * 1e3:7.3f} {tail * 1e3:8.4f} '
-            f'{100.0 * (tail - ref) / abs(ref - previous or ref):8.3f} {settled_text} '
-            f'{share(LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH):6.1f} '
-            f'{share(LawStatus.GUARDED):7.1f} {share(LawStatus.SIGN_VIOLATED):11.1f}')
-    return rows
+def report(result: LoopResult) -> list[str]:
+    """Return the per-step table (``analysis.table``) with the share of each law status."""
+    rows = analysis.steps(result.time, result.reference, result.output)
+    lines = analysis.table(rows).splitlines()
+    lines[0] += f' {"sat %":>6} {"guard %":>7} {"sign viol %":>11}'
+    starts = [int(np.searchsorted(result.time, step.start)) for step in rows] + [None]
+    for i, (a, b) in enumerate(zip(starts[:-1], starts[1:])):
+        status = result.status[a:b]
+        shares = [100.0 * float(np.mean((status & int(flags)) != 0)) for flags in
+                  (LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
+                   LawStatus.SIGN_VIOLATED)]
+        lines[i + 1] += f' {shares[0]:6.1f} {shares[1]:7.1f} {shares[2]:11.1f}'
+    return lines
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -101,10 +89,11 @@ def main(argv: Sequence[str] | None = None) -> int:
           f', a={settings.pole} N={settings.order} Hp={settings.horizon} '
           f'r={settings.control_weight:g} {settings.algorithm} lambda={forgetting:g} '
           f'input={settings.model_input}, 0..3 V, 1 kHz')
-    print('\n'.join(report(result, step_samples, loop.dt)))
+    print('\n'.join(report(result)))
     print(textwrap.fill(
-        'error %: mean over the last second against the step size; settled: last exit from a'
-        ' 5 % band; sat, guard, sign viol: share of samples in which the saturation, the |Phi|'
+        'error %: final value (mean over the last second) against the step size; settled: last'
+        ' exit from a 5 % band; sat, guard, sign viol: share of samples in which the saturation,'
+        ' the |Phi|'
         ' guard or a wrong sign of the identified Phi (eq. 45) acted. With a wrong sign the'
         ' command runs to a limit and stays there until the weights recover.', 99))
     samples = len(reference)

@@ -17,8 +17,8 @@ Every single-input plant has ``step(u, dt) -> y``: apply the input u (V) for dt 
 
 from .linear import FirstOrderPlant
 from .rigs import AntagonisticPair, SingleWire
-from .scenario import load_disturbances, load_rig, ScenarioError
+from .scenario import load_disturbances, load_reference, load_rig, ScenarioError
 from .sensor import MeasuredPlant, Sensor
 
 __all__ = ['AntagonisticPair', 'FirstOrderPlant', 'load_disturbances', 'load_rig',
-           'MeasuredPlant', 'ScenarioError', 'Sensor', 'SingleWire']
+           'MeasuredPlant', 'load_reference', 'ScenarioError', 'Sensor', 'SingleWire']

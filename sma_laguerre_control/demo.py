@@ -1,0 +1,87 @@
+"""
+The main job (``make demo``): the paper-style step protocol on a simulated rig, over ROS 2.
+
+Starts the nodes as separate processes on an isolated ROS domain with localhost-only
+discovery (recorder, identifier, controller, [antagonistic_split,] reference_generator,
+plant), runs the protocol in lockstep, records a bag under runs/, stops everything with
+SIGINT, then reads the bag back and prints the tracking per step.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from datetime import datetime
+import os
+from pathlib import Path
+import sys
+import time
+
+from . import analysis
+from .graph import Graph, RIG_NODES
+from .plant.scenario import load_reference
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(prog='demo', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--rig', choices=sorted(RIG_NODES), default='single_wire')
+    parser.add_argument('--duration', type=float, default=None, metavar='S',
+                        help='simulated seconds (default: the whole protocol)')
+    parser.add_argument('--runs', type=Path, default=Path('runs'), help='output folder')
+    parser.add_argument('--domain-id', type=int,
+                        default=int(os.environ.get('ROS_DOMAIN_ID', '42')),
+                        help='ROS domain (default: $ROS_DOMAIN_ID or 42)')
+    return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the demo and print the tracking result."""
+    args = parse_args(argv)
+    duration = args.duration or load_reference('variable_steps').duration
+    run = args.runs / f'demo_{args.rig}_{datetime.now():%Y%m%d_%H%M%S}'
+    bag = run / 'bag'
+    print(f'demo: rig {args.rig}, {duration:g} s of the variable step protocol in lockstep, '
+          f'ROS domain {args.domain_id} (localhost only); logs and bag in {run}', flush=True)
+    lockstep = {'time_mode': 'lockstep'}
+    listeners = 4  # joint_states subscribers: recorder, identifier, controller, reference
+    start = time.monotonic()
+    with Graph(args.domain_id, Graph.config(args.rig), log_dir=run / 'logs') as graph:
+        for name in RIG_NODES[args.rig]:
+            params = dict(lockstep)
+            if name == 'recorder':
+                params.update(output=str(bag), use_sim_time=True)
+            elif name == 'plant':
+                params.update(duration=float(duration), wait_for_subscribers=listeners,
+                              start_delay=0.5)
+            graph.start(name, params)
+        last = start
+        while graph.processes['plant'].poll() is None:
+            time.sleep(0.5)
+            if time.monotonic() - last >= 30.0:
+                last = time.monotonic()
+                print(f'  ... running, {last - start:.0f} s', flush=True)
+            if any(p.poll() not in (None, 0) for label, p in graph.processes.items()
+                   if label != 'plant'):
+                print('demo: a node died; see its log in', run / 'logs', file=sys.stderr)
+                break
+        plant_code = graph.processes['plant'].poll()
+        codes = graph.stop()
+    elapsed = time.monotonic() - start
+    codes['plant'] = plant_code if plant_code is not None else codes.get('plant')
+    failed = {label: code for label, code in codes.items() if code != 0}
+    print(f'{duration:g} s simulated in {elapsed:.0f} s of wall time; exit codes: '
+          + ', '.join(f'{label} {code}' for label, code in codes.items()))
+    if failed or not bag.exists():
+        print(f'demo: failed ({failed}); logs in {run / "logs"}', file=sys.stderr)
+        return 1
+    signals = analysis.read_bag(bag)
+    print(f'bag {bag}: ' + ', '.join(f'{t} {n}' for t, n in sorted(signals.topics.items())))
+    print(f'command applied within [{signals.applied.min():.3f}, {signals.applied.max():.3f}] V')
+    print(analysis.table(analysis.steps(signals.time, signals.reference, signals.output)))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

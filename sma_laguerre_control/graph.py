@@ -1,0 +1,153 @@
+"""
+Start the node graph as separate processes, isolated, without ros2 launch.
+
+Where ros2 launch exists, launch/*.launch.py start the same graph. Here (and in the tests,
+and for ``make demo``) ``Graph`` starts each executable with ``--ros-args``, the rig's
+parameter file from config/, and per-node overrides, on a ROS domain of its own with
+localhost-only discovery, and stops them with SIGINT (then SIGKILL if one hangs).
+ROS-free: it only runs processes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from typing import Any, IO
+
+from .plant.scenario import package_directory
+
+RIG_NODES = {
+    'single_wire': ('recorder', 'identifier', 'controller', 'reference_generator', 'plant'),
+    'antagonistic': ('recorder', 'identifier', 'controller', 'antagonistic_split',
+                     'reference_generator', 'plant'),
+}
+"""The executables of each rig's graph, in start order (the plant last)."""
+
+
+def executable(name: str) -> str:
+    """Return the path of one of the package's executables (next to this Python, or on PATH)."""
+    beside = Path(sys.executable).parent / name
+    if beside.exists():
+        return str(beside)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f'executable {name!r} not found; install the package first')
+    return found
+
+
+def ros_value(value: Any) -> str:
+    """Format a parameter value for ``-p name:=value`` (doubles keep their decimal point)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return '[' + ','.join(ros_value(v) for v in value) + ']'
+    return str(value)
+
+
+def isolated_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Return an environment with its own ROS domain and localhost-only discovery."""
+    env = dict(os.environ if base is None else base)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+class Graph:
+    """
+    A set of node processes sharing a domain.
+
+    Parameters
+    ----------
+    domain_id:
+        The ROS domain of the graph (0-101 or 215-232 with Fast DDS's default ports).
+    params_file:
+        A parameter file for every node (e.g. config/single_wire.yaml), or None.
+    log_dir:
+        Where each process's output goes (``<name>.log``); None: discarded.
+
+    """
+
+    def __init__(self, domain_id: int, params_file: str | os.PathLike[str] | None = None,
+                 log_dir: str | os.PathLike[str] | None = None) -> None:
+        self.env = isolated_environment(domain_id)
+        self.params_file = params_file
+        self.log_dir = Path(log_dir) if log_dir else None
+        self.processes: dict[str, subprocess.Popen] = {}
+        self._logs: list[IO[bytes]] = []
+
+    @staticmethod
+    def config(rig: str) -> Path:
+        """Return the packaged parameter file of a rig (config/<rig>.yaml)."""
+        return package_directory('config', f'{rig}.yaml') / f'{rig}.yaml'
+
+    def command(self, name: str, params: Mapping[str, Any] | None = None,
+                node_name: str | None = None) -> list[str]:
+        """Return the command line of one node."""
+        command = [executable(name), '--ros-args']
+        if self.params_file:
+            command += ['--params-file', str(self.params_file)]
+        for key, value in (params or {}).items():
+            command += ['-p', f'{key}:={ros_value(value)}']
+        if node_name:
+            command += ['-r', f'__node:={node_name}']
+        return command
+
+    def start(self, name: str, params: Mapping[str, Any] | None = None,
+              label: str | None = None) -> subprocess.Popen:
+        """Start one node process."""
+        label = label or name
+        if self.log_dir:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out: Any = open(self.log_dir / f'{label}.log', 'wb')  # noqa: SIM115 (kept open)
+            self._logs.append(out)
+        else:
+            out = subprocess.DEVNULL
+        process = subprocess.Popen(self.command(name, params), env=self.env, stdout=out,
+                                   stderr=subprocess.STDOUT)
+        self.processes[label] = process
+        return process
+
+    def wait(self, label: str, timeout: float) -> int:
+        """Wait for one process to exit; return its exit code."""
+        return self.processes[label].wait(timeout=timeout)
+
+    def stop(self, labels: Sequence[str] | None = None, sig: int = signal.SIGINT,
+             timeout: float = 20.0) -> dict[str, int]:
+        """Signal processes (all by default), wait for them, kill any that hang; exit codes."""
+        chosen = list(labels or self.processes)
+        for label in chosen:
+            if self.processes[label].poll() is None:
+                self.processes[label].send_signal(sig)
+        codes = {}
+        deadline = time.monotonic() + timeout
+        for label in chosen:
+            process = self.processes[label]
+            try:
+                codes[label] = process.wait(timeout=max(deadline - time.monotonic(), 0.1))
+            except subprocess.TimeoutExpired:
+                process.kill()
+                codes[label] = process.wait()
+        return codes
+
+    def close(self) -> None:
+        """Stop everything still running and close the logs."""
+        running = [label for label, p in self.processes.items() if p.poll() is None]
+        if running:
+            self.stop(running)
+        for log in self._logs:
+            log.close()
+
+    def __enter__(self) -> 'Graph':
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

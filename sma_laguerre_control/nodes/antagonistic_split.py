@@ -1,0 +1,67 @@
+"""
+The antagonistic split (paper 4.8): the signed command, by its sign, to one of two wires.
+
+``voltage_command`` u < 0 heats the left wire with |u|, u > 0 the right one with u; the other
+wire gets 0 V. Each output is clipped to [0, voltage_max].
+"""
+
+from __future__ import annotations
+
+import sys
+
+from std_msgs.msg import Float64
+
+from .common import Diagnostics, main_for, OK, Param, ParameterizedNode, SAMPLE_QOS, WARN
+from ..control import split_by_sign
+
+PARAMS = (
+    Param('voltage_max', 3.0, 'highest voltage sent to either wire, V', 0.0, 48.0),
+)
+
+
+class AntagonisticSplitNode(ParameterizedNode):
+    """Split voltage_command into voltage_left and voltage_right by its sign."""
+
+    PARAMS = PARAMS
+
+    def __init__(self) -> None:
+        super().__init__('antagonistic_split', PARAMS)
+        self.on_change['voltage_max'] = lambda value: None
+        self._left = Float64()
+        self._right = Float64()
+        self._left_publisher = self.create_publisher(Float64, 'voltage_left', SAMPLE_QOS)
+        self._right_publisher = self.create_publisher(Float64, 'voltage_right', SAMPLE_QOS)
+        self.create_subscription(Float64, 'voltage_command', self._on_command, SAMPLE_QOS)
+        self.commands = 0
+        self.clipped = 0
+        Diagnostics(self, self._report)
+
+    def _on_command(self, message: Float64) -> None:
+        u = message.data
+        limit = self.values['voltage_max']
+        left, right = split_by_sign(u)
+        if left > limit or right > limit:
+            self.clipped += 1
+            left, right = min(left, limit), min(right, limit)
+        self._left.data = left
+        self._right.data = right
+        self._left_publisher.publish(self._left)
+        self._right_publisher.publish(self._right)
+        self.commands += 1
+
+    def _report(self):
+        values = {'commands': self.commands, 'clipped': self.clipped,
+                  'voltage left V': self._left.data, 'voltage right V': self._right.data}
+        if self.clipped:
+            limit = self.values['voltage_max']
+            return WARN, f'{self.clipped} commands above {limit:g} V clipped', values
+        return OK, 'splitting', values
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the antagonistic split node."""
+    return main_for(AntagonisticSplitNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

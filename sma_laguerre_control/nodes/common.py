@@ -1,0 +1,308 @@
+"""
+What every node of the package shares: QoS profiles, parameters, diagnostics, main().
+
+QoS (README, "Topics and QoS", says why):
+
+- ``SAMPLE_QOS`` for joint_states, voltage_command, voltage_left/right and laguerre_weights:
+  reliable, keep last 10, volatile. Lockstep runs need every sample (a lost one costs a
+  timeout), and a bag must hold every sample; on loopback reliable costs little, and depth 10
+  avoids the overwrites seen with depth 1. A best-effort subscriber (rqt, plotjuggler) is still
+  compatible.
+- ``REFERENCE_QOS`` for reference subscriptions: reliable, volatile, depth 10, so that
+  ``ros2 topic pub`` (reliable, volatile) matches; the reference_generator offers transient
+  local (``LATCHED_QOS``) so late subscribers that ask for it get the last value.
+- /clock: reliable, depth 1 (rclpy's time source subscribes best effort, which matches).
+- /diagnostics: reliable, depth 10.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+import math
+import sys
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+REFERENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE)
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE)
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+
+
+class ConfigurationError(Exception):
+    """A node cannot start with its parameters; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: declared once, with its description and range."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    """Read-only parameters are set at start (command line or YAML) and never after."""
+
+    def descriptor(self) -> ParameterDescriptor:
+        """Return the ROS descriptor of the parameter."""
+        descriptor = ParameterDescriptor(name=self.name, description=self.description,
+                                         read_only=self.read_only)
+        if isinstance(self.default, bool):
+            descriptor.type = ParameterType.PARAMETER_BOOL
+        elif isinstance(self.default, int):
+            descriptor.type = ParameterType.PARAMETER_INTEGER
+            if self.low is not None:
+                descriptor.integer_range = [IntegerRange(
+                    from_value=int(self.low), to_value=int(self.high), step=1)]
+        elif isinstance(self.default, float):
+            descriptor.type = ParameterType.PARAMETER_DOUBLE
+            if self.low is not None:
+                descriptor.floating_point_range = [FloatingPointRange(
+                    from_value=float(self.low), to_value=float(self.high), step=0.0)]
+        elif isinstance(self.default, str):
+            descriptor.type = ParameterType.PARAMETER_STRING
+        elif isinstance(self.default, list):
+            descriptor.type = (ParameterType.PARAMETER_DOUBLE_ARRAY
+                               if not self.default or isinstance(self.default[0], float)
+                               else ParameterType.PARAMETER_STRING_ARRAY)
+        if self.choices:
+            descriptor.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        return descriptor
+
+
+SHARED = (
+    Param('laguerre_pole', 0.9, 'Laguerre pole a (paper Table 1: 0.9)', -0.999, 0.999,
+          read_only=True),
+    Param('laguerre_order', 5, 'number of Laguerre filters N (paper: 2 or 5)', 1, 20,
+          read_only=True),
+    Param('sample_rate', 1000.0, 'sample rate, Hz (paper: 1 kHz)', 1.0, 10000.0, read_only=True),
+    Param('model_input', 'voltage', 'model input: voltage, or signed squared voltage',
+          choices=('voltage', 'squared'), read_only=True),
+    Param('time_mode', 'realtime',
+          'realtime: wall clock; lockstep: simulated time on /clock, one sample at a time',
+          choices=('realtime', 'lockstep'), read_only=True),
+)
+"""Parameters several nodes need: set once for all of them (the /** section of config/)."""
+
+
+class ParameterizedNode(Node):
+    """
+    A node whose parameters are declared from ``Param`` lists and checked when set.
+
+    ``on_change`` maps a run-time-changeable parameter to a function that applies a new value
+    or raises ValueError with the reason; the reason is returned to the caller of
+    set_parameters. rclpy itself enforces the types, ranges and read-only flags.
+    """
+
+    def __init__(self, name: str, params: Sequence[Param], **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self._params: dict[str, Param] = {}
+        self.on_change: dict[str, Callable[[Any], None]] = {}
+        self.values: dict[str, Any] = {}
+        self.declare(params)
+        self.add_on_set_parameters_callback(self._on_set)
+
+    def declare(self, params: Sequence[Param]) -> None:
+        """Declare parameters (from overrides, else defaults) and check them."""
+        for p in params:
+            try:
+                declared = self.declare_parameter(p.name, p.default, p.descriptor())
+            except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+                raise ConfigurationError(f'parameter {p.name}: {error}') from None
+            reason = self._check(p, declared.value)
+            if reason:
+                raise ConfigurationError(f'parameter {p.name}: {reason}')
+            self._params[p.name] = p
+            self.values[p.name] = declared.value
+
+    @staticmethod
+    def _check(p: Param, value: Any) -> str | None:
+        if p.choices and value not in p.choices:
+            return f'{value!r} is not one of {", ".join(p.choices)}'
+        if isinstance(value, float) and not math.isfinite(value):
+            return f'{value!r} is not a finite number'
+        return None
+
+    def _on_set(self, parameters: list[rclpy.parameter.Parameter]) -> SetParametersResult:
+        for parameter in parameters:
+            p = self._params.get(parameter.name)
+            if p is None:
+                continue
+            reason = self._check(p, parameter.value)
+            if reason is None and parameter.name in self.on_change:
+                try:
+                    self.on_change[parameter.name](parameter.value)
+                except ValueError as error:
+                    reason = str(error)
+            elif reason is None and not p.read_only and parameter.name not in self.on_change:
+                reason = 'this parameter cannot change while the node runs'
+            if reason:
+                return SetParametersResult(successful=False,
+                                           reason=f'{parameter.name}: {reason}')
+            self.values[parameter.name] = parameter.value
+        return SetParametersResult(successful=True)
+
+
+class Diagnostics:
+    """
+    Publish one DiagnosticStatus of a node on /diagnostics at 1 Hz of wall time.
+
+    ``report`` returns (level, message, {key: value}); values are formatted here, once a
+    second, never in the 1 kHz paths.
+    """
+
+    def __init__(self, node: Node, report: Callable[[], tuple[int, str, dict[str, Any]]],
+                 period: float = 1.0) -> None:
+        self._node = node
+        self._report = report
+        self._name = f'{node.get_name()}'
+        self._hardware = node.get_fully_qualified_name()
+        self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self._timer = node.create_timer(period, self.publish,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def publish(self) -> None:
+        """Publish the node's status now."""
+        level, message, values = self._report()
+        status = DiagnosticStatus(level=bytes([level]) if isinstance(level, int) else level,
+                                  name=self._name, message=message,
+                                  hardware_id=self._hardware)
+        status.values = [KeyValue(key=k, value=_format(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    return str(value)
+
+
+def stamp_seconds(stamp: Any) -> float:
+    """Return a builtin_interfaces/Time as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
+    """
+    Spin once; return False once ROS is shut down (by SIGINT or SIGTERM).
+
+    A signal can shut the context down between the check and the wait; the error rclpy then
+    raises means "stop", not a failure.
+    """
+    if not rclpy.ok():
+        return False
+    try:
+        executor.spin_once(timeout_sec=timeout)
+    except Exception:  # noqa: B902 (RCLError is not importable as a public name)
+        if rclpy.ok():
+            raise
+        return False
+    return True
+
+
+def spin(node: Node) -> None:
+    """Spin until shutdown with a loop that SIGINT and SIGTERM can end."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while spin_once(executor, 0.1):
+            pass
+    finally:
+        executor.remove_node(node)
+
+
+def usage(node_class: type[Node], params: Sequence[Param]) -> str:
+    """Return the ``--help`` text of a node: its description and its parameters."""
+    module = sys.modules[node_class.__module__]
+    lines = [(module.__doc__ or '').strip(), '', 'parameters (--ros-args -p name:=value):']
+    for p in params:
+        bounds = f' [{p.low:g}, {p.high:g}]' if p.low is not None else ''
+        choices = f' {{{", ".join(p.choices)}}}' if p.choices else ''
+        access = ' (read-only)' if p.read_only else ''
+        lines.append(f'  {p.name} = {p.default!r}{bounds}{choices}{access}: {p.description}')
+    return '\n'.join(lines)
+
+
+def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
+    """Run a node until SIGINT or SIGTERM; return the process exit code."""
+    argv = sys.argv[1:] if args is None else list(args)
+    if argv and argv[0] in ('-h', '--help'):
+        print(usage(node_class, getattr(node_class, 'PARAMS', ())))
+        return 0
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = node_class()
+        runner = getattr(node, 'run', None)
+        if runner is not None:
+            runner()
+        else:
+            spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigurationError as error:
+        print(f'{node_class.__name__}: {error}', file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def monotonic() -> float:
+    """Return a monotonic wall time in seconds (for timeouts and latency)."""
+    return time.monotonic()
+
+
+def weights_layout(message: Any, order: int) -> None:
+    """
+    Label a Float64MultiArray for laguerre_weights: data = [t, c_0 .. c_(N-1)].
+
+    Float64MultiArray has no header, so ``layout.data_offset = 1`` skips one leading element,
+    which carries the time (s, the joint_states stamp) of the sample the weights were
+    identified from; dimension 0, labelled ``laguerre_weight``, holds the N weights. Generic
+    consumers that honour data_offset read the weights alone.
+    """
+    from std_msgs.msg import MultiArrayDimension
+    message.layout.dim = [MultiArrayDimension(label='laguerre_weight', size=order, stride=order)]
+    message.layout.data_offset = 1
+    message.data = [0.0] * (order + 1)
+
+
+def read_weights(message: Any) -> tuple[float, Sequence[float]]:
+    """Return (sample time s, weights) of a laguerre_weights message (see weights_layout)."""
+    offset = message.layout.data_offset
+    data = message.data
+    stamp = float(data[0]) if offset >= 1 else math.nan
+    return stamp, data[offset:]

@@ -1,0 +1,239 @@
+"""
+The predictive controller: eq. 21 on every measurement, published as voltage_command.
+
+Driven by joint_states, not by a timer: on sample k it drives its Laguerre filter with the
+applied input (``effort``), as the identifier does, and computes
+``u_k = law.compute(y_r, y_k, l_k, C)`` with the latest reference and weights. In lockstep it
+uses the weights identified from the same sample (C_k, tagged with its time), as the offline
+loop does; it waits for them up to ``weights_timeout`` s. In realtime it uses the latest
+weights it has, without waiting.
+
+Safety: the command is always within [voltage_min, voltage_max]. A reference that is not
+finite or lies outside [reference_min, reference_max] is refused with a warning and the last
+valid one is kept. If no measurement arrives for ``measurement_timeout`` s (wall time), the
+controller commands 0 V (clipped into the limits) and reports ERROR, and resumes when
+measurements return. The watchdog is armed by the first measurement: before it, the
+controller publishes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from .common import (
+    ConfigurationError, Diagnostics, ERROR, main_for, monotonic, OK, Param, ParameterizedNode,
+    read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_seconds, WARN)
+from ..control import DEFAULT_PHI_MIN, LawStatus, PredictiveLaw
+from ..identification import DEFAULT_INITIAL_WEIGHT
+from ..laguerre import LaguerreFilter
+from ..model_input import ModelInput
+
+PARAMS = SHARED + (
+    Param('prediction_horizon', 3, 'Hp, samples (paper: 3, 15, 30)', 1, 10000),
+    Param('control_weight', 0.0, 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', 0.0, 1e6),
+    Param('voltage_min', 0.0, 'lower command limit, V (rig B: -3)', -48.0, 48.0),
+    Param('voltage_max', 3.0, 'upper command limit, V', -48.0, 48.0),
+    Param('reference_min', 0.0, 'lowest accepted reference, m', -1.0, 1.0),
+    Param('reference_max', 5.5e-3, 'highest accepted reference, m', -1.0, 1.0),
+    Param('initial_reference', 0.0, 'reference until one is received, m', -1.0, 1.0,
+          read_only=True),
+    Param('measurement_timeout', 0.5, 'watchdog: wall time without measurements, s', 0.01, 60.0),
+    Param('weights_timeout', 0.5, 'lockstep: wall time to wait for the weights of a sample, s',
+          0.001, 60.0),
+    Param('phi_min', DEFAULT_PHI_MIN, 'guard: floor on |Phi|', 1e-30, 1.0, read_only=True),
+    Param('gain_sign', 1.0, 'expected sign of the plant gain (+1 or -1)', -1.0, 1.0,
+          read_only=True),
+)
+COUNTED = (LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
+           LawStatus.SIGN_VIOLATED, LawStatus.INVALID)
+
+
+class ControllerNode(ParameterizedNode):
+    """The predictive controller (see the module docstring)."""
+
+    PARAMS = PARAMS
+
+    def __init__(self) -> None:
+        super().__init__('controller', PARAMS)
+        v = self.values
+        order = v['laguerre_order']
+        self.filter = LaguerreFilter(v['laguerre_pole'], order)
+        self.model_input = ModelInput.parse(v['model_input'])
+        try:
+            self.law = PredictiveLaw(self.filter.A, self.filter.B, v['prediction_horizon'],
+                                     v['control_weight'], v['voltage_min'], v['voltage_max'],
+                                     model_input=self.model_input, phi_min=v['phi_min'],
+                                     gain_sign=math.copysign(1.0, v['gain_sign']))
+        except ValueError as error:
+            raise ConfigurationError(str(error)) from None
+        if not v['reference_min'] < v['reference_max']:
+            raise ConfigurationError('reference_min must be below reference_max')
+        self.on_change.update({
+            'prediction_horizon': lambda value: setattr(self.law, 'horizon', value),
+            'control_weight': lambda value: setattr(self.law, 'r', value),
+            'voltage_min': lambda value: self.law.set_limits(value, self.law.u_max),
+            'voltage_max': lambda value: self.law.set_limits(self.law.u_min, value),
+            'reference_min': lambda value: self._check_band(value, self.values['reference_max']),
+            'reference_max': lambda value: self._check_band(self.values['reference_min'], value),
+            'measurement_timeout': lambda value: None,
+            'weights_timeout': lambda value: None,
+        })
+        self.weights = np.zeros(order)
+        self.weights[0] = DEFAULT_INITIAL_WEIGHT
+        self._weights_stamp = math.nan
+        self.reference = v['initial_reference']
+        self.lockstep = v['time_mode'] == 'lockstep'
+        self._dt = 1.0 / v['sample_rate']
+        self._command = Float64(data=self.law.safe_output)
+        self._publisher = self.create_publisher(Float64, 'voltage_command', SAMPLE_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
+        self.create_subscription(Float64MultiArray, 'laguerre_weights', self._on_weights,
+                                 SAMPLE_QOS)
+        self.create_subscription(Float64, 'reference', self._on_reference, REFERENCE_QOS)
+        self._pending: tuple[float, float] | None = None  # (stamp, y) awaiting weights
+        self._pending_since = 0.0
+        self._answered = math.nan
+        self._previous_stamp = math.nan
+        self._last_sample_time = monotonic()
+        self._tripped = False
+        self.samples = 0
+        self.missed = 0
+        self.stale_weights = 0
+        self.refused_references = 0
+        self.watchdog_trips = 0
+        self._counts = [0] * len(COUNTED)
+        self._window = 0
+        self._latency_max = 0.0
+        self._latency_sum = 0.0
+        self._received_at = 0.0
+        from rclpy.clock import Clock, ClockType
+        self.create_timer(0.05, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        Diagnostics(self, self._report)
+
+    @staticmethod
+    def _check_band(low: float, high: float) -> None:
+        if not low < high:
+            raise ValueError('reference_min must be below reference_max')
+
+    # Inputs -------------------------------------------------------------------------------
+    def _on_reference(self, message: Float64) -> None:
+        value = message.data
+        low, high = self.values['reference_min'], self.values['reference_max']
+        if not low <= value <= high:  # NaN fails too
+            self.refused_references += 1
+            self.get_logger().warning(
+                f'reference {value!r} m refused: not a number within [{low:g}, {high:g}] m; '
+                f'keeping {self.reference:g} m', throttle_duration_sec=1.0)
+            return
+        self.reference = value
+
+    def _on_weights(self, message: Float64MultiArray) -> None:
+        stamp, weights = read_weights(message)
+        if len(weights) != self.weights.shape[0]:
+            return
+        for i, c in enumerate(weights):
+            self.weights[i] = c
+        self._weights_stamp = stamp
+        if self._pending is not None and self._pending[0] == stamp:
+            self._compute()
+
+    def _on_sample(self, message: JointState) -> None:
+        stamp = stamp_seconds(message.header.stamp)
+        self._received_at = monotonic()
+        self._last_sample_time = self._received_at
+        if self._tripped:
+            self._tripped = False
+            self.get_logger().info('measurements are back: control resumes')
+        if stamp == self._answered:
+            self._publisher.publish(self._command)  # a repeated sample: the same answer
+            return
+        if self._pending is not None and self._pending[0] == stamp:
+            return  # still waiting for its weights
+        if self._pending is not None:
+            self._compute()  # a newer sample arrived: answer the old one with what we have
+        if stamp - self._previous_stamp > 1.5 * self._dt:
+            self.missed += int(round((stamp - self._previous_stamp) / self._dt)) - 1
+        self._previous_stamp = stamp
+        self.filter.advance(self.model_input.to_model(message.effort[0]))
+        self._pending = (stamp, message.position[0])
+        self._pending_since = self._received_at
+        if not self.lockstep or self._weights_stamp == stamp:
+            self._compute()
+
+    def _compute(self) -> None:
+        stamp, measurement = self._pending
+        self._pending = None
+        if self._weights_stamp != stamp and self.lockstep:
+            self.stale_weights += 1
+        command = self.law.compute(self.reference, measurement, self.filter.state, self.weights)
+        self._command.data = command
+        self._publisher.publish(self._command)
+        self._answered = stamp
+        self.samples += 1
+        status = self.law.status
+        for i, flags in enumerate(COUNTED):
+            if status & flags:
+                self._counts[i] += 1
+        self._window += 1
+        latency = monotonic() - self._received_at
+        self._latency_sum += latency
+        if latency > self._latency_max:
+            self._latency_max = latency
+
+    def _watchdog(self) -> None:
+        if self.samples == 0 and self._pending is None:
+            return  # armed by the first measurement: before it, nothing is published
+        now = monotonic()
+        waited = now - self._pending_since
+        if self._pending is not None and waited > self.values['weights_timeout']:
+            self._compute()
+        if now - self._last_sample_time > self.values['measurement_timeout']:
+            if not self._tripped:
+                self._tripped = True
+                self.watchdog_trips += 1
+                self.get_logger().error(
+                    f'no measurement for {self.values["measurement_timeout"]:g} s: commanding '
+                    f'{self.law.safe_output:g} V')
+            self._command.data = self.law.safe_output
+            self._publisher.publish(self._command)
+
+    # Diagnostics --------------------------------------------------------------------------
+    def _report(self):
+        window = max(self._window, 1)
+        saturated, guarded, violated, invalid = (c / window for c in self._counts)
+        latency_mean = self._latency_sum / window
+        values = {
+            'phi': self.law.phi, 'sign condition (45) violated share': violated,
+            'saturated share': saturated, 'guard share': guarded, 'invalid share': invalid,
+            'missed samples': self.missed, 'stale weights': self.stale_weights,
+            'latency mean s': latency_mean, 'latency max s': self._latency_max,
+            'reference m': self.reference, 'command V': self._command.data,
+            'refused references': self.refused_references, 'watchdog trips': self.watchdog_trips,
+            'samples': self.samples, 'prediction horizon': self.law.horizon,
+            'control weight': self.law.r,
+        }
+        self._counts = [0] * len(COUNTED)
+        self._window = 0
+        self._latency_sum = 0.0
+        self._latency_max = 0.0
+        if self._tripped:
+            return ERROR, 'no measurements: commanding the safe voltage', values
+        if violated > 0.5:
+            return WARN, 'identified gain has the wrong sign (condition 45)', values
+        if invalid:
+            return WARN, 'non-finite commands replaced by the safe voltage', values
+        return OK, 'controlling', values
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the controller node."""
+    return main_for(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""
+The reference generator: publishes a reference profile from sim/references on ``reference``.
+
+The profile's clock is the plant's: time is the joint_states stamp minus the first one, so the
+protocol follows the plant in either time mode, and starts when the plant does. On sample k it
+publishes the value for sample k + 1, if it changed, so the controller applies a change at the
+sample where the profile changes, as the offline loop does. The current value is also repeated
+at 10 Hz of wall time, so that a subscriber that matched late (the controller's is volatile,
+so that ``ros2 topic pub`` works too) gets it; the publisher offers transient local.
+
+Profiles: ``variable_steps`` (the paper-style protocol, default), ``sine``, any file of
+sim/references or a path; or a list of steps given as ``levels`` with ``step_duration``.
+``scale`` and ``offset`` adapt a protocol to a rig (rig B: scaled and shifted so that both
+wires work).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from .common import (
+    ConfigurationError, Diagnostics, LATCHED_QOS, main_for, OK, Param, ParameterizedNode,
+    SAMPLE_QOS, stamp_seconds)
+from ..plant.scenario import load_reference, ReferenceProfile, ScenarioError
+
+PARAMS = (
+    Param('profile', 'variable_steps', 'reference profile in sim/references, or a path',
+          read_only=True),
+    Param('levels', [0.0], 'a list of step levels, m; overrides profile unless [0.0]',
+          read_only=True),
+    Param('step_duration', 30.0, 'duration of each step of levels, s', 1e-3, 1e5,
+          read_only=True),
+    Param('scale', 1.0, 'reference = scale * profile + offset', -100.0, 100.0, read_only=True),
+    Param('offset', 0.0, 'reference = scale * profile + offset, m', -0.1, 0.1, read_only=True),
+    Param('sample_rate', 1000.0, 'sample rate, Hz (to look one sample ahead)', 1.0, 10000.0,
+          read_only=True),
+)
+
+
+class ReferenceGeneratorNode(ParameterizedNode):
+    """Publish a reference profile, timed by the plant's samples."""
+
+    PARAMS = PARAMS
+
+    def __init__(self) -> None:
+        super().__init__('reference_generator', PARAMS)
+        v = self.values
+        try:
+            if list(v['levels']) != [0.0]:
+                profile = ReferenceProfile('steps', levels=list(v['levels']),
+                                           step_duration=v['step_duration'], name='levels')
+            else:
+                profile = load_reference(v['profile'])
+        except ScenarioError as error:
+            raise ConfigurationError(str(error)) from None
+        self.profile = profile.scaled(v['scale'], v['offset'])
+        self._dt = 1.0 / v['sample_rate']
+        self._publisher = self.create_publisher(Float64, 'reference', LATCHED_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
+        self._start = math.nan
+        self._message = Float64(data=self.profile.value(0.0))
+        self._publisher.publish(self._message)
+        # Repeat the current value at 10 Hz of wall time: a subscriber that matched after a
+        # publication (volatile, as ros2 topic pub needs) still gets it; a repeat changes nothing.
+        from rclpy.clock import Clock, ClockType
+        self.create_timer(0.1, lambda: self._publisher.publish(self._message),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.changes = 0
+        self.elapsed = 0.0
+        Diagnostics(self, self._report)
+        self.get_logger().info(
+            f'profile {self.profile.name} ({self.profile.profile}, {self.profile.duration:g} s)')
+
+    def _on_sample(self, message: JointState) -> None:
+        stamp = stamp_seconds(message.header.stamp)
+        if self._start != self._start:  # NaN: the first sample starts the profile
+            self._start = stamp
+        self.elapsed = stamp - self._start
+        value = self.profile.value(self.elapsed + self._dt)
+        if value != self._message.data:
+            self._message.data = value
+            self._publisher.publish(self._message)
+            self.changes += 1
+
+    def _report(self):
+        return OK, 'publishing', {'profile': self.profile.name, 'reference m': self._message.data,
+                                  'profile time s': self.elapsed, 'changes': self.changes,
+                                  'profile duration s': self.profile.duration}
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the reference generator node."""
+    return main_for(ReferenceGeneratorNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
