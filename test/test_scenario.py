@@ -3,7 +3,8 @@
 from pathlib import Path
 
 import pytest
-from sma_laguerre_control.plant import load_disturbances, load_rig, ScenarioError
+from sma_laguerre_control.plant import (
+    load_disturbances, load_reference, load_rig, ScenarioError)
 from sma_laguerre_control.plant.scenario import SCHEMAS, sim_directory
 import yaml
 
@@ -80,3 +81,26 @@ def test_disturbance_schedule_loads_and_broken_ones_are_refused(tmp_path):
                                         'events': [event]}))
         with pytest.raises(ScenarioError, match=message):
             load_disturbances(path)
+
+
+def test_reference_profiles_load_and_broken_ones_are_refused(tmp_path):
+    steps = load_reference('variable_steps')
+    assert steps.duration == 240.0 and len(steps.levels) == 8
+    assert min(steps.levels) > 0.0 and max(steps.levels) < 4.2e-3  # inside rig A's stroke
+    assert steps.value(0.0) == steps.levels[0] and steps.value(1e9) == steps.levels[-1]
+    sine = load_reference('sine')
+    assert sine.value(sine.period / 4) == pytest.approx(sine.offset + sine.amplitude)
+    assert steps.scaled(0.5, -1e-3).levels[0] == pytest.approx(0.5 * steps.levels[0] - 1e-3)
+    cases = [
+        ({'profile': 'steps', 'levels': [1e-3]}, 'missing key step_duration'),
+        ({'profile': 'steps', 'step_duration': 1.0, 'levels': []}, 'levels must be'),
+        ({'profile': 'sine', 'amplitude': 1e-3, 'offset': 0.0, 'period': 1.0, 'phase': 1},
+         "unknown key 'phase'"),
+        ({'profile': 'ramp'}, 'profile must be steps or sine'),
+        ({'profile': 'steps', 'step_duration': 1.0, 'levels': [5.0]}, r'levels\[0\] = 5.0'),
+    ]
+    for document, message in cases:
+        path = tmp_path / 'profile.yaml'
+        path.write_text(yaml.safe_dump({'kind': 'reference', 'source': 'test', **document}))
+        with pytest.raises(ScenarioError, match=message):
+            load_reference(path)

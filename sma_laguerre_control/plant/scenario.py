@@ -164,6 +164,20 @@ def _read_yaml(path: Path) -> Any:
         raise ScenarioError(f'{path}: not valid YAML: {error}') from None
 
 
+def _document(name: str | os.PathLike[str], folder: str, kind: str,
+              sim: str | os.PathLike[str] | None) -> tuple[Path, Mapping[str, Any]]:
+    """Read a scenario file by name (in sim/<folder>) or path; check its kind and source."""
+    path = Path(name)
+    if path.suffix not in ('.yaml', '.yml'):
+        path = sim_directory(sim) / folder / f'{name}.yaml'
+    document = _read_yaml(path)
+    if not isinstance(document, Mapping) or document.get('kind') != kind:
+        raise ScenarioError(f'{path}: kind must be {kind}')
+    if not isinstance(document.get('source'), str) or not document['source'].strip():
+        raise ScenarioError(f'{path}: source must name where the {kind} come from')
+    return path, document
+
+
 def _number(path: Path, where: str, value: Any, spec: Spec) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ScenarioError(f'{path}: {where} must be a finite number, got {value!r}')
@@ -326,17 +340,10 @@ class DisturbanceSchedule:
 def load_disturbances(name: str | os.PathLike[str],
                       sim: str | os.PathLike[str] | None = None) -> DisturbanceSchedule:
     """Load a disturbance schedule from sim/disturbances (or a path); errors name the key."""
-    path = Path(name)
-    if path.suffix not in ('.yaml', '.yml'):
-        path = sim_directory(sim) / 'disturbances' / f'{name}.yaml'
-    document = _read_yaml(path)
-    if not isinstance(document, Mapping) or document.get('kind') != 'disturbances':
-        raise ScenarioError(f'{path}: kind must be disturbances')
+    path, document = _document(name, 'disturbances', 'disturbances', sim)
     for key in document:
         if key not in ('kind', 'description', 'source', 'events'):
             raise ScenarioError(f'{path}: unknown key {key!r}')
-    if not isinstance(document.get('source'), str) or not document['source'].strip():
-        raise ScenarioError(f'{path}: source must name where the schedule comes from')
     raw = document.get('events')
     if not isinstance(raw, list) or not raw:
         raise ScenarioError(f'{path}: events must be a non-empty list')
@@ -420,12 +427,7 @@ _REFERENCE_KEYS = {
 def load_reference(name: str | os.PathLike[str],
                    sim: str | os.PathLike[str] | None = None) -> ReferenceProfile:
     """Load a reference profile from sim/references (or a path); errors name the key."""
-    path = Path(name)
-    if path.suffix not in ('.yaml', '.yml'):
-        path = sim_directory(sim) / 'references' / f'{name}.yaml'
-    document = _read_yaml(path)
-    if not isinstance(document, Mapping) or document.get('kind') != 'reference':
-        raise ScenarioError(f'{path}: kind must be reference')
+    path, document = _document(name, 'references', 'reference', sim)
     profile = document.get('profile')
     if profile not in _REFERENCE_KEYS:
         raise ScenarioError(f'{path}: profile must be steps or sine, got {profile!r}')
@@ -435,8 +437,6 @@ def load_reference(name: str | os.PathLike[str],
     for key in document:
         if key not in allowed:
             raise ScenarioError(f'{path}: unknown key {key!r} for a {profile} profile')
-    if not isinstance(document.get('source'), str) or not document['source'].strip():
-        raise ScenarioError(f'{path}: source must name where the profile comes from')
     values = {}
     for key, spec in _REFERENCE_KEYS[profile].items():
         if key not in document:
