@@ -16,8 +16,10 @@ CONSOLE_SCRIPTS = [
     'antagonistic_split = sma_laguerre_control.nodes.antagonistic_split:main',
     'reference_generator = sma_laguerre_control.nodes.reference_generator:main',
     'recorder = sma_laguerre_control.nodes.recorder:main',
+    'analyze = sma_laguerre_control.analyze:main',
     'characterize = sma_laguerre_control.characterize:main',
     'offline_loop = sma_laguerre_control.offline_loop:main',
+    'sweep = sma_laguerre_control.sweep:main',
 ]
 
 

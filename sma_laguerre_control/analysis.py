@@ -1,16 +1,31 @@
 """
-Tracking per reference step, from arrays or from a rosbag2 bag (ROS-free; rosbags for bags).
+The paper's criteria per reference step, from arrays or from a rosbag2 bag (ROS-free).
 
-A step starts where the reference changes and lasts until the next change or the end of the
-data. For each: the final value (mean over the last ``tail`` seconds), the error at the end as a
-percentage of the step size, and the settling time (the last exit from a band of ``band`` times
-the step size around the reference; None if the output is outside the band at the end).
-The paper's four criteria per step come with the analysis issue; this is what the demo prints.
+The paper judges the controller by four criteria at every step of the reference, and by
+their means over the steps (MO, MST, MSSE, MOS); it does not define them. Here:
+
+- A step starts where the reference changes by more than ``tolerance`` and lasts until the
+  next change or the end of the data. D = new reference - previous reference (for the first
+  step, the measured output at its start stands for the previous reference).
+- e = y - new reference, with y smoothed by a centred moving average of ``smoothing`` s
+  (default 0.05 s) within the step.
+- overshoot % = 100 max(0, max over the step of sign(D) e) / |D|
+- settling time (s) = time from the step's start until |e| stays within ``band`` |D|
+  (default 5 %); a step that is outside the band at its end is not settled
+- steady-state error % = 100 |mean of e over the last 10 % of the step| / |D|
+- oscillation % = 100 (max - min of y over the second half of the step) / |D|
+
+A step no larger than ``tolerance`` (the output already at the reference) is scaled by the
+reference itself.
+
+MST is the mean over the settled steps; the number of steps that did not settle is reported
+beside it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+import math
 from pathlib import Path
 
 import numpy as np
@@ -18,104 +33,246 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Step:
-    """Tracking of one reference step."""
+    """The criteria of one reference step."""
 
-    start: float
+    start_s: float
     """Start time, s."""
     reference: float
     """The step's reference, m."""
     previous: float
-    """The reference before (for the first step, the output at its start), m."""
+    """The reference before (for the first step: the output at its start), m."""
+    overshoot_pct: float
+    settling_time_s: float | None
+    """None: not settled."""
+    steady_state_error_pct: float
+    oscillation_pct: float
     final: float
-    """Mean output over the step's last second, m."""
-    error_pct: float
-    """100 (final - reference) / |step|."""
-    settling_time: float | None
-    """Time from the start until the output stays in the band, s; None: not settled."""
+    """Mean smoothed output over the last 10 % of the step, m."""
+
+    @property
+    def settled(self) -> bool:
+        """Return whether the step settled."""
+        return self.settling_time_s is not None
+
+    def as_dict(self) -> dict:
+        """Return the JSON form (analyze --json)."""
+        row = {k: v for k, v in asdict(self).items() if k not in ('previous', 'final')}
+        row['settled'] = self.settled
+        return row
+
+
+@dataclass(frozen=True)
+class Means:
+    """The paper's mean criteria over the steps."""
+
+    MO: float  # noqa: N815 (the paper's names)
+    MST: float  # noqa: N815
+    MSSE: float  # noqa: N815
+    MOS: float  # noqa: N815
+    unsettled: int
+    """Steps that did not settle (not in MST)."""
+
+    def as_dict(self) -> dict:
+        """Return the JSON form."""
+        return {'MO': self.MO, 'MST': self.MST, 'MSSE': self.MSSE, 'MOS': self.MOS}
+
+
+def moving_average(values: np.ndarray, width: int) -> np.ndarray:
+    """Return the centred moving average over ``width`` samples (shrinking at the ends)."""
+    if width <= 1:
+        return np.asarray(values, dtype=float).copy()
+    half = width // 2
+    padded = np.concatenate([[0.0], np.cumsum(values, dtype=float)])
+    index = np.arange(values.shape[0])
+    low = np.clip(index - half, 0, values.shape[0])
+    high = np.clip(index + half + 1, 0, values.shape[0])
+    return (padded[high] - padded[low]) / (high - low)
 
 
 def steps(time: np.ndarray, reference: np.ndarray, output: np.ndarray, band: float = 0.05,
-          tail: float = 1.0, tolerance: float = 1e-9) -> list[Step]:
-    """Split a run into reference steps and summarise each."""
+          smoothing: float = 0.05, tolerance: float = 1e-9) -> list[Step]:
+    """Split a run into reference steps and compute the criteria of each."""
     time = np.asarray(time, dtype=float)
     reference = np.asarray(reference, dtype=float)
     output = np.asarray(output, dtype=float)
-    if not time.shape == reference.shape == output.shape or time.size == 0:
-        raise ValueError('time, reference and output must be non-empty and of equal length')
+    if not time.shape == reference.shape == output.shape or time.size < 2:
+        raise ValueError('time, reference and output must be of equal length (2 or more)')
+    if not np.all(np.isfinite(reference)):
+        raise ValueError('the reference has gaps (NaN): no reference before the first sample?')
+    period = float(np.median(np.diff(time)))
+    width = int(round(smoothing / period)) if period > 0 else 1
     changes = np.nonzero(np.abs(np.diff(reference)) > tolerance)[0] + 1
     bounds = np.concatenate([[0], changes, [time.size]])
     result = []
     for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+        t = time[a:b]
+        y = moving_average(output[a:b], width)  # within the step: no leak across a change
         level = float(reference[a])
-        previous = float(reference[a - 1]) if i else float(output[a])
-        size = abs(level - previous) or abs(level) or 1.0
-        t, y = time[a:b], output[a:b]
-        final = float(np.mean(y[t >= t[-1] - tail]))
-        outside = np.nonzero(np.abs(y - level) > band * size)[0]
+        previous = float(reference[a - 1]) if i else float(y[0])
+        size = abs(level - previous)
+        if size <= tolerance:  # the output already at the reference: no step to scale by
+            size = abs(level) or 1.0
+        sign = 1.0 if level >= previous else -1.0
+        e = y - level
+        overshoot = 100.0 * max(0.0, float(np.max(sign * e))) / size
+        outside = np.nonzero(np.abs(e) > band * size)[0]
         if not outside.size:
             settling: float | None = 0.0
-        elif outside[-1] == y.size - 1:
+        elif outside[-1] == e.size - 1:
             settling = None
         else:
             settling = float(t[outside[-1] + 1] - t[0])
-        result.append(Step(float(t[0]), level, previous, final,
-                           100.0 * (final - level) / size, settling))
+        tail = e[-max(int(math.ceil(0.1 * e.size)), 1):]
+        half = y[e.size // 2:]
+        result.append(Step(
+            start_s=float(t[0]), reference=level, previous=previous, overshoot_pct=overshoot,
+            settling_time_s=settling,
+            steady_state_error_pct=100.0 * abs(float(np.mean(tail))) / size,
+            oscillation_pct=100.0 * float(np.max(half) - np.min(half)) / size,
+            final=level + float(np.mean(tail))))
     return result
 
 
+def means(rows: list[Step]) -> Means:
+    """Return MO, MST (over settled steps), MSSE and MOS."""
+    settled = [r.settling_time_s for r in rows if r.settling_time_s is not None]
+    return Means(MO=float(np.mean([r.overshoot_pct for r in rows])),
+                 MST=float(np.mean(settled)) if settled else math.nan,
+                 MSSE=float(np.mean([r.steady_state_error_pct for r in rows])),
+                 MOS=float(np.mean([r.oscillation_pct for r in rows])),
+                 unsettled=len(rows) - len(settled))
+
+
+def json_safe(value):
+    """Return value with NaN and infinite floats as None (strict JSON has no NaN)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def table(rows: list[Step]) -> str:
-    """Return the per-step table as text."""
-    lines = [f'{"step":>4} {"start s":>8} {"ref mm":>7} {"final mm":>9} {"error %":>8} '
-             f'{"settled s":>9}']
+    """Return the per-step criteria and their means as text."""
+    lines = [f'{"step":>4} {"start s":>8} {"ref mm":>7} {"final mm":>9} {"overshoot %":>11} '
+             f'{"settling s":>10} {"SSE %":>7} {"oscill. %":>9}']
     for i, s in enumerate(rows):
-        settled = f'{s.settling_time:9.2f}' if s.settling_time is not None else f'{"no":>9}'
-        lines.append(f'{i + 1:4d} {s.start:8.2f} {s.reference * 1e3:7.3f} {s.final * 1e3:9.4f} '
-                     f'{s.error_pct:8.2f} {settled}')
+        settled = f'{s.settling_time_s:10.2f}' if s.settled else f'{"not settled":>10}'
+        lines.append(f'{i + 1:4d} {s.start_s:8.2f} {s.reference * 1e3:7.3f} '
+                     f'{s.final * 1e3:9.4f} {s.overshoot_pct:11.2f} {settled} '
+                     f'{s.steady_state_error_pct:7.2f} {s.oscillation_pct:9.2f}')
+    m = means(rows)
+    unsettled = f' ({m.unsettled} not settled)' if m.unsettled else ''
+    lines.append(f'means: MO {m.MO:.2f} %, MST {m.MST:.2f} s{unsettled}, MSSE {m.MSSE:.2f} %, '
+                 f'MOS {m.MOS:.2f} %')
     return '\n'.join(lines)
+
+
+class BagError(ValueError):
+    """A bag that cannot be read or holds no measurement; the message says why."""
 
 
 @dataclass
 class BagSignals:
-    """The controller's signals from a bag, one row per joint_states sample."""
+    """The controller's signals from a bag, one row per measurement sample."""
 
     time: np.ndarray
     """Sample times (header stamps), s."""
     output: np.ndarray
     """Measured displacement, m."""
     applied: np.ndarray
-    """Input applied over the period before each sample, V."""
-    reference: np.ndarray
-    """Reference in force at each sample (by the bag's receive times), m."""
+    """Input applied over the period before each sample (JointState effort), V."""
+    reference: np.ndarray | None
+    """Reference in force at each sample (by the bag's receive times), m; None: no topic."""
+    command_time: np.ndarray | None
+    command: np.ndarray | None
+    """voltage_command by receive time, V; None: no topic."""
+    weights_time: np.ndarray | None
+    """Sample time each weights message was identified from, s."""
+    weights: np.ndarray | None
+    """Laguerre weights, shape (messages, N); None: no topic."""
     topics: dict[str, int]
     """Message counts per topic in the bag."""
+    missing: list[str]
+    """Topics looked for and not found."""
 
 
-def read_bag(path: str | Path, namespace: str = '') -> BagSignals:
-    """Read joint_states and reference of one namespace from a rosbag2 bag (mcap or sqlite3)."""
+def _topic(namespace: str, name: str) -> str:
+    if name.startswith('/'):
+        return name
+    prefix = namespace.strip('/')
+    return f'/{prefix}/{name}' if prefix else f'/{name}'
+
+
+def read_bag(path: str | Path, namespace: str = '', measurement: str = 'joint_states',
+             reference: str = 'reference', command: str = 'voltage_command',
+             weights: str = 'laguerre_weights') -> BagSignals:
+    """
+    Read the controller's topics from a rosbag2 bag: a directory (mcap or sqlite3) or a file.
+
+    Relative topic names are taken in ``namespace``. The measurement topic (JointState) is
+    required; the others are read when present and listed in ``missing`` otherwise.
+
+    Raises
+    ------
+    BagError
+        If the bag cannot be opened or read (missing, corrupt, truncated), or has no
+        measurement.
+
+    """
     from rosbags.highlevel import AnyReader
-    prefix = '/' + namespace.strip('/') if namespace.strip('/') else ''
-    with AnyReader([Path(path)]) as reader:
-        counts = {c.topic: c.msgcount for c in reader.connections}
-        by_topic = {c.topic: c for c in reader.connections}
-        samples = by_topic.get(f'{prefix}/joint_states')
-        if samples is None:
-            raise ValueError(f'{path}: no {prefix}/joint_states topic (topics: {sorted(counts)})')
-        rows = []
-        for connection, _, raw in reader.messages(connections=[samples]):
-            m = reader.deserialize(raw, connection.msgtype)
-            rows.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.position[0],
-                         m.effort[0]))
-        references = []
-        if f'{prefix}/reference' in by_topic:
-            connection = by_topic[f'{prefix}/reference']
-            for _, stamp, raw in reader.messages(connections=[connection]):
-                references.append((stamp * 1e-9,
-                                   reader.deserialize(raw, connection.msgtype).data))
-    data = np.array(rows).reshape(-1, 3)
-    time, output, applied = data[:, 0], data[:, 1], data[:, 2]
-    reference = np.full(time.shape, np.nan)
-    if references:
-        ref = np.array(references)
-        index = np.searchsorted(ref[:, 0], time, side='right') - 1
-        reference = np.where(index >= 0, ref[np.clip(index, 0, None), 1], ref[0, 1])
-    return BagSignals(time, output, applied, reference, counts)
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    names = {key: _topic(namespace, name) for key, name in (
+        ('measurement', measurement), ('reference', reference), ('command', command),
+        ('weights', weights))}
+    series: dict[str, list] = {key: [] for key in names}
+    try:
+        with AnyReader([path]) as reader:
+            counts = {c.topic: c.msgcount for c in reader.connections}
+            wanted = {c.topic: c for c in reader.connections if c.topic in names.values()}
+            if names['measurement'] not in wanted:
+                raise BagError(f'{path}: no measurement topic {names["measurement"]} '
+                               f'(topics: {", ".join(sorted(counts)) or "none"})')
+            key_of = {topic: key for key, topic in names.items()}
+            for connection, stamp, raw in reader.messages(connections=list(wanted.values())):
+                m = reader.deserialize(raw, connection.msgtype)
+                key = key_of[connection.topic]
+                if key == 'measurement':
+                    series[key].append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                                        m.position[0], m.effort[0] if len(m.effort) else math.nan))
+                elif key == 'weights':
+                    offset = m.layout.data_offset
+                    data = list(m.data)
+                    series[key].append(([data[0]] if offset >= 1 else [stamp * 1e-9])
+                                       + data[offset:])
+                else:
+                    series[key].append((stamp * 1e-9, m.data))
+    except BagError:
+        raise
+    except Exception as error:  # rosbags raises several kinds for broken files
+        raise BagError(f'{path}: cannot read the bag ({type(error).__name__}: {error}); '
+                       'it may be truncated or corrupt') from None
+    if not series['measurement']:
+        raise BagError(f'{path}: the measurement topic {names["measurement"]} is empty')
+    data = np.array(series['measurement'], dtype=float)
+    order = np.argsort(data[:, 0], kind='stable')
+    time, output, applied = data[order, 0], data[order, 1], data[order, 2]
+    ref = None
+    if series['reference']:
+        r = np.array(series['reference'], dtype=float)
+        index = np.searchsorted(r[:, 0], time, side='right') - 1
+        ref = r[np.clip(index, 0, None), 1]  # before the first message: the first value
+    cmd_t = cmd = None
+    if series['command']:
+        c = np.array(series['command'], dtype=float)
+        cmd_t, cmd = c[:, 0], c[:, 1]
+    w_t = w = None
+    if series['weights']:
+        w_all = np.array(series['weights'], dtype=float)
+        w_t, w = w_all[:, 0], w_all[:, 1:]
+    missing = [names[k] for k in ('reference', 'command', 'weights') if not series[k]]
+    return BagSignals(time, output, applied, ref, cmd_t, cmd, w_t, w, counts, missing)

@@ -260,3 +260,47 @@ def split_by_sign(command: float) -> tuple[float, float]:
     if command > 0.0:
         return 0.0, command
     return 0.0, 0.0
+
+
+class PIController:
+    """
+    The baseline a user would otherwise pick: PI with back-calculation anti-windup.
+
+    ``u = clip(kp e + I)``, ``I += dt (kp / ti e + (u - u_unsat) / tt)``: when the output
+    saturates, the integrator is pulled back at the rate 1 / tt, so it does not wind up.
+
+    Parameters
+    ----------
+    kp:
+        Proportional gain, V per output unit.
+    ti:
+        Integral time, s.
+    dt:
+        Sample period, s.
+    u_min, u_max:
+        Output limits, V.
+    tt:
+        Tracking time constant of the back-calculation, s (default: ti).
+
+    """
+
+    def __init__(self, kp: float, ti: float, dt: float, u_min: float = 0.0,
+                 u_max: float = 3.0, tt: float | None = None) -> None:
+        if not (kp > 0.0 and ti > 0.0 and dt > 0.0 and u_min < u_max):
+            raise ValueError('PI needs kp > 0, ti > 0, dt > 0 and u_min < u_max')
+        self.kp, self.ti, self.dt = float(kp), float(ti), float(dt)
+        self.tt = float(tt) if tt is not None else self.ti
+        self.u_min, self.u_max = float(u_min), float(u_max)
+        self.integral = 0.0
+        self.status = LawStatus.OK
+
+    def compute(self, reference: float, measurement: float) -> float:
+        """Return the saturated command for the tracking error reference - measurement."""
+        error = reference - measurement
+        unsaturated = self.kp * error + self.integral
+        command = min(max(unsaturated, self.u_min), self.u_max)
+        self.status = (LawStatus.SATURATED_HIGH if unsaturated > self.u_max else
+                       LawStatus.SATURATED_LOW if unsaturated < self.u_min else LawStatus.OK)
+        self.integral += self.dt * (self.kp / self.ti * error
+                                    + (command - unsaturated) / self.tt)
+        return command

@@ -17,7 +17,7 @@ from pathlib import Path
 import sys
 import time
 
-from . import analysis
+from . import analyze
 from .graph import Graph, RIG_NODES
 from .plant.scenario import load_reference
 
@@ -76,11 +76,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if failed or not bag.exists():
         print(f'demo: failed ({failed}); logs in {run / "logs"}', file=sys.stderr)
         return 1
-    signals = analysis.read_bag(bag)
-    print(f'bag {bag}: ' + ', '.join(f'{t} {n}' for t, n in sorted(signals.topics.items())))
-    print(f'command applied within [{signals.applied.min():.3f}, {signals.applied.max():.3f}] V')
-    print(analysis.table(analysis.steps(signals.time, signals.reference, signals.output)))
-    return 0
+    print(f'analyze {bag}:', flush=True)
+    return analyze.main([str(bag)])
 
 
 if __name__ == '__main__':

@@ -133,12 +133,21 @@ class ClosedLoop:
                                  s.u_min, s.u_max, model_input=self.model_input)
         self.command = self.law.safe_output
         """The last command u_(k-1), applied over the current sample."""
+        self.identifier_resets = 0
+        """Times the identifier overflowed and was reset (exponential forgetting only)."""
 
     def step(self, measurement: float, reference: float) -> float:
         """Run one sample: drive the filter with the last command, identify, compute u_k."""
         state = self.filter.advance(self.model_input.to_model(self.command))
         if self.settings.identify:
-            weights = self.identifier.update(state, measurement)
+            try:
+                weights = self.identifier.update(state, measurement)
+            except FloatingPointError:
+                # Exponential forgetting wound P up until it overflowed: start identifying
+                # afresh, as the identifier node does, and count it.
+                self.identifier.reset()
+                self.identifier_resets += 1
+                weights = self.identifier.weights
         else:
             weights = self.identifier.weights
         self.command = self.law.compute(reference, measurement, state, weights)

@@ -55,7 +55,7 @@ def report(result: LoopResult) -> list[str]:
     rows = analysis.steps(result.time, result.reference, result.output)
     lines = analysis.table(rows).splitlines()
     lines[0] += f' {"sat %":>6} {"guard %":>7} {"sign viol %":>11}'
-    starts = [int(np.searchsorted(result.time, step.start)) for step in rows] + [None]
+    starts = [int(np.searchsorted(result.time, step.start_s)) for step in rows] + [None]
     for i, (a, b) in enumerate(zip(starts[:-1], starts[1:])):
         status = result.status[a:b]
         shares = [100.0 * float(np.mean((status & int(flags)) != 0)) for flags in

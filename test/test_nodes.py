@@ -6,6 +6,7 @@ probe node on the same domain, as an outside tool (ros2 topic pub, rqt) would.
 """
 
 from contextlib import contextmanager
+import json
 import os
 import signal
 import subprocess
@@ -20,7 +21,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
-from sma_laguerre_control import analysis
+from sma_laguerre_control import analysis, analyze
 from sma_laguerre_control.graph import executable, Graph, isolated_environment
 from std_msgs.msg import Float64
 
@@ -92,6 +93,13 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
     final = float(np.mean(signals.output[signals.time > 29.0]))
     print(f'rig A over ROS: {final * 1e3:.4f} mm after 30 s for a 2 mm reference')
     assert final == pytest.approx(0.002, rel=0.02)
+    # Recorder to analyze, end to end.
+    assert analyze.main([str(bag), '--json', str(tmp_path / 'criteria.json'),
+                         '--plots', str(tmp_path / 'plots')]) == 0
+    criteria = json.loads((tmp_path / 'criteria.json').read_text())
+    assert criteria['missing'] == [] and len(criteria['steps']) == 1
+    assert criteria['steps'][0]['settled'] and criteria['mean']['MSSE'] < 2.0
+    assert (tmp_path / 'plots' / 'identification_error.png').exists()
 
 
 def test_rig_b_graph_splits_the_command_by_sign(tmp_path):

@@ -1,0 +1,167 @@
+"""
+``analyze BAG``: the paper's criteria per reference step, from a rosbag2 bag.
+
+BAG is a bag directory (mcap or sqlite3, with metadata.yaml) or a single .mcap file, made by
+this package's recorder or by ``ros2 bag record``. Prints the criteria of each step and their
+means (README, "Criteria"); ``--json FILE`` writes them; ``--plots DIR`` writes PNGs like the
+paper's figures: output and reference, tracking error, control signal, identified weights and
+identification error. A bag without some topics is analysed as far as it goes, and the
+missing topics are named. A bag that cannot be read gives a clear error (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import json
+from pathlib import Path
+import sys
+
+import numpy as np
+
+from . import analysis
+from .laguerre import LaguerreFilter
+from .model_input import ModelInput
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(prog='analyze', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
+    parser.add_argument('--namespace', default='', help='namespace of the relative topics')
+    parser.add_argument('--measurement-topic', default='joint_states')
+    parser.add_argument('--reference-topic', default='reference')
+    parser.add_argument('--command-topic', default='voltage_command')
+    parser.add_argument('--weights-topic', default='laguerre_weights')
+    parser.add_argument('--smoothing', type=float, default=0.05, metavar='S',
+                        help='centred moving average on y, s (default: %(default)s)')
+    parser.add_argument('--band', type=float, default=0.05,
+                        help='settling band, share of the step (default: %(default)s)')
+    parser.add_argument('--pole', type=float, default=0.9,
+                        help='Laguerre pole, for the identification error (default: 0.9)')
+    parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
+                        default='voltage', help='for the identification error')
+    parser.add_argument('--json', type=Path, metavar='FILE', help='write the criteria as JSON')
+    parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
+    return parser.parse_args(argv)
+
+
+def identification_error(signals: analysis.BagSignals, pole: float,
+                         model_input: ModelInput) -> np.ndarray | None:
+    """Return y_k - C_(k-1)^T l_k per sample (the identifier's a-priori error), if possible."""
+    if signals.weights is None or not np.all(np.isfinite(signals.applied)):
+        return None
+    order = signals.weights.shape[1]
+    filt = LaguerreFilter(pole, order)
+    index = np.searchsorted(signals.weights_time, signals.time, side='left') - 1
+    error = np.full(signals.time.shape, np.nan)
+    for k, (u, y) in enumerate(zip(signals.applied, signals.output)):
+        state = filt.advance(model_input.to_model(float(u)))
+        if index[k] >= 0:
+            error[k] = y - float(signals.weights[index[k]] @ state)
+    return error
+
+
+def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -> list[Path]:
+    """Write the plots; return their paths."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    folder.mkdir(parents=True, exist_ok=True)
+    stride = max(signals.time.size // 20000, 1)
+    t = signals.time[::stride]
+    written = []
+
+    def save(name, figure):
+        figure.tight_layout()
+        path = folder / name
+        figure.savefig(path, dpi=110)
+        plt.close(figure)
+        written.append(path)
+
+    figure, axis = plt.subplots(figsize=(10, 4))
+    axis.plot(t, signals.output[::stride] * 1e3, lw=0.8, label='output (measured)')
+    if signals.reference is not None:
+        axis.plot(t, signals.reference[::stride] * 1e3, lw=1.0, label='reference')
+    axis.set(xlabel='time (s)', ylabel='displacement (mm)', title='output and reference')
+    axis.legend()
+    axis.grid(alpha=0.3)
+    save('output_reference.png', figure)
+    if signals.reference is not None:
+        figure, axis = plt.subplots(figsize=(10, 3.5))
+        axis.plot(t, (signals.reference - signals.output)[::stride] * 1e3, lw=0.6)
+        axis.set(xlabel='time (s)', ylabel='error (mm)', title='tracking error')
+        axis.grid(alpha=0.3)
+        save('tracking_error.png', figure)
+    figure, axis = plt.subplots(figsize=(10, 3.5))
+    if signals.command is not None:
+        cs = max(signals.command.size // 20000, 1)
+        axis.plot(signals.command_time[::cs], signals.command[::cs], lw=0.4)
+    else:
+        axis.plot(t, signals.applied[::stride], lw=0.4)
+    axis.set(xlabel='time (s)', ylabel='voltage (V)', title='control signal')
+    axis.grid(alpha=0.3)
+    save('control_signal.png', figure)
+    if signals.weights is not None:
+        figure, axis = plt.subplots(figsize=(10, 3.5))
+        ws = max(signals.weights.shape[0] // 20000, 1)
+        for i in range(signals.weights.shape[1]):
+            axis.plot(signals.weights_time[::ws], signals.weights[::ws, i], lw=0.7,
+                      label=f'c{i}')
+        axis.set(xlabel='time (s)', ylabel='weight', title='identified Laguerre weights')
+        axis.legend(ncol=5)
+        axis.grid(alpha=0.3)
+        save('weights.png', figure)
+    if error is not None:
+        figure, axis = plt.subplots(figsize=(10, 3.5))
+        axis.plot(t, error[::stride] * 1e3, lw=0.4)
+        axis.set(xlabel='time (s)', ylabel='error (mm)', title='identification error')
+        axis.grid(alpha=0.3)
+        save('identification_error.png', figure)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Analyse a bag and print the criteria."""
+    args = parse_args(argv)
+    try:
+        signals = analysis.read_bag(args.bag, args.namespace, args.measurement_topic,
+                                    args.reference_topic, args.command_topic,
+                                    args.weights_topic)
+    except analysis.BagError as error:
+        print(f'analyze: {error}', file=sys.stderr)
+        return 2
+    duration = signals.time[-1] - signals.time[0]
+    print(f'{args.bag}: {signals.time.size} samples over {duration:.1f} s; '
+          + ', '.join(f'{t} {n}' for t, n in sorted(signals.topics.items())))
+    if signals.missing:
+        print('missing: ' + ', '.join(signals.missing) + ' (analysed without them)')
+    applied = signals.command if signals.command is not None else signals.applied
+    print(f'control signal within [{np.nanmin(applied):.3f}, {np.nanmax(applied):.3f}] V')
+    error = identification_error(signals, args.pole, ModelInput.parse(args.model_input))
+    if error is not None and np.isfinite(error).any():
+        print(f'identification error: mean {np.nanmean(error):.3e} m, '
+              f'variance {np.nanvar(error):.3e} m^2')
+    result = None
+    if signals.reference is None:
+        print('no reference topic: no criteria')
+    else:
+        rows = analysis.steps(signals.time, signals.reference, signals.output, args.band,
+                              args.smoothing)
+        print(analysis.table(rows))
+        result = {'steps': [r.as_dict() for r in rows],
+                  'mean': analysis.means(rows).as_dict()}
+    if args.json:
+        payload = result or {'steps': [], 'mean': None}
+        payload['missing'] = signals.missing
+        args.json.write_text(json.dumps(analysis.json_safe(payload), indent=2, allow_nan=False))
+        print(f'wrote {args.json}')
+    if args.plots:
+        for path in plot(signals, error, args.plots):
+            print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

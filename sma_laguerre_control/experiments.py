@@ -1,0 +1,220 @@
+"""
+The paper's experiments on the simulated rigs, offline (no ROS), with the nodes' core code.
+
+Each run is the offline closed loop (``loop.ClosedLoop``, or the PI baseline) on a rig seen
+through its sensor (``plant.MeasuredPlant``), optionally with a disturbance schedule, over a
+reference profile from sim/references. ``run(spec)`` returns the criteria (``analysis``),
+figures the experiments need (identification error variance, weight bursts, shares of
+saturation and of sign violations) and decimated signals for the plots.
+
+Unstable (the paper's "n.a."): more than half of the steps do not settle, or MSSE > 50 %:
+with saturation the loop cannot diverge, it is pinned at a limit or cycles instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Any
+
+import numpy as np
+
+from . import analysis
+from .control import LawStatus, PIController
+from .loop import ClosedLoop, LoopSettings
+from .plant import AntagonisticPair, MeasuredPlant, SingleWire
+from .plant.scenario import load_disturbances, load_reference, load_rig
+
+DT = 1e-3
+MM = 1e-3
+"""r read for an output in mm: r (in m^2/V^2) = r_paper * MM**2."""
+PAPER_TABLE2 = {
+    (30, 1e-2): (0.8, 12.8, 34.2, 1.4), (30, 1e-4): (15.0, 16.0, 11.7, 14.6),
+    (30, 0.0): (14.2, 22.5, 0.0, 14.4), (15, 1e-2): None, (15, 1e-4): (7.6, 12.7, 0.0, 5.9),
+    (15, 0.0): (4.7, 11.0, 0.0, 8.7), (3, 1e-2): None, (3, 1e-4): (3.7, 8.3, 6.8, 0.0),
+    (3, 0.0): (0.7, 5.3, 0.0, 0.5),
+}
+"""The paper's Table 2: (Hp, r) -> (MO %, MST s, MSSE %, MOS %), None for n.a."""
+
+
+@dataclass
+class Spec:
+    """One run."""
+
+    experiment: str
+    label: str
+    rig: str = 'single_wire'
+    horizon: int = 3
+    control_weight: float = 0.0
+    """r as the paper writes it."""
+    output_unit: str = 'm'
+    """The unit r refers to: 'm' (SI, as the package runs) or 'mm' (r scaled by 1e-6)."""
+    order: int = 5
+    algorithm: str = 'directional'
+    forgetting: float = 0.5
+    model_input: str = 'voltage'
+    controller: str = 'adaptive'
+    """'adaptive' or 'pi'."""
+    pi: tuple[float, float] | None = None
+    """(kp, ti) of the PI baseline."""
+    disturbances: str | None = None
+    profile: str = 'variable_steps'
+    scale: float = 1.0
+    offset: float = 0.0
+    duration: float | None = None
+    seed: int = 0
+    keep_signals: bool = False
+
+
+@dataclass
+class Result:
+    """What one run yields."""
+
+    spec: Spec
+    steps: list[analysis.Step]
+    means: analysis.Means
+    unstable: bool
+    saturated_share: float
+    sign_violated_share: float
+    identification_error_variance: float
+    peak_weight: float
+    burst_seconds: float
+    final_weights: list[float]
+    wall_seconds: float
+    identifier_resets: int = 0
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def entry(self) -> dict[str, Any]:
+        """Return the sweep --json entry."""
+        s = self.spec
+        return {'experiment': s.experiment, 'label': s.label, 'horizon': s.horizon,
+                'control_weight': s.control_weight, 'output_unit': s.output_unit,
+                'order': s.order, 'algorithm': s.controller if s.controller == 'pi'
+                else s.algorithm, 'MO': self.means.MO, 'MST': self.means.MST,
+                'MSSE': self.means.MSSE, 'MOS': self.means.MOS, 'unstable': self.unstable,
+                'unsettled_steps': self.means.unsettled, 'saturated_share': self.saturated_share,
+                'sign_violated_share': self.sign_violated_share,
+                'identification_error_variance': self.identification_error_variance,
+                'peak_weight': self.peak_weight, 'burst_seconds': self.burst_seconds,
+                'identifier_resets': self.identifier_resets}
+
+
+class _Disturbed:
+    """A measured rig whose disturbance inputs follow a schedule in simulated time."""
+
+    def __init__(self, plant: MeasuredPlant, schedule) -> None:
+        self.plant = plant
+        self.schedule = schedule
+
+    def step(self, u: float, dt: float) -> float:
+        self.schedule.apply(self.plant.rig, self.plant.rig.time)
+        return self.plant.step(u, dt)
+
+
+def make_plant(spec: Spec):
+    """Return the measured (and disturbed) rig of a run."""
+    rig = load_rig(spec.rig)
+    physics = AntagonisticPair(rig) if rig.kind == 'antagonistic' else SingleWire(rig)
+    plant = MeasuredPlant(physics, rig.make_sensor(spec.seed))
+    if spec.disturbances:
+        return _Disturbed(plant, load_disturbances(spec.disturbances))
+    return plant
+
+
+def reference_of(spec: Spec) -> np.ndarray:
+    """Return the reference per sample of a run."""
+    profile = load_reference(spec.profile).scaled(spec.scale, spec.offset)
+    duration = spec.duration or profile.duration
+    t = np.arange(int(round(duration / DT))) * DT
+    return np.array([profile.value(x) for x in t])
+
+
+def run_pi(plant, reference: np.ndarray, pi: PIController) -> dict[str, np.ndarray]:
+    """Run the PI baseline; return its signals."""
+    n = reference.shape[0]
+    output = np.empty(n)
+    command = np.empty(n)
+    status = np.empty(n, dtype=np.int64)
+    u = 0.0
+    for k in range(n):
+        y = plant.step(u, DT)
+        u = pi.compute(float(reference[k]), y)
+        output[k], command[k], status[k] = y, u, pi.status
+    return {'output': output, 'command': command, 'status': status}
+
+
+def bursts(weights: np.ndarray) -> tuple[float, float]:
+    """Return (peak max|c|, seconds with max|c| above 10 times its median over the run)."""
+    magnitude = np.max(np.abs(weights), axis=1)
+    threshold = 10.0 * float(np.median(magnitude))
+    return float(magnitude.max()), float(np.count_nonzero(magnitude > threshold) * DT)
+
+
+def run(spec: Spec) -> Result:
+    """Run one experiment and return its result."""
+    import time as clock
+    start = clock.perf_counter()
+    reference = reference_of(spec)
+    plant = make_plant(spec)
+    u_min = -3.0 if spec.rig == 'antagonistic' else 0.0
+    weights = np.zeros((0, spec.order))
+    error_variance = math.nan
+    resets = 0
+    if spec.controller == 'pi':
+        kp, ti = spec.pi
+        signals = run_pi(plant, reference, PIController(kp, ti, DT, u_min, 3.0))
+        time = np.arange(1, reference.shape[0] + 1) * DT
+    else:
+        r = spec.control_weight * (MM * MM if spec.output_unit == 'mm' else 1.0)
+        settings = LoopSettings(order=spec.order, horizon=spec.horizon, control_weight=r,
+                                u_min=u_min, algorithm=spec.algorithm,
+                                forgetting=spec.forgetting, model_input=spec.model_input)
+        loop = ClosedLoop(settings, DT)
+        result = loop.run(plant, reference)
+        resets = loop.identifier_resets
+        signals = {'output': result.output, 'command': result.command,
+                   'status': result.status}
+        weights = result.weights
+        time = result.time
+        error_variance = float(np.var(result.prediction_error[int(1.0 / DT):]))
+    rows = analysis.steps(time, reference, signals['output'])
+    m = analysis.means(rows)
+    unstable = m.unsettled > len(rows) / 2 or m.MSSE > 50.0
+    status = signals['status']
+    saturated = float(np.mean((status & int(LawStatus.SATURATED_LOW
+                                            | LawStatus.SATURATED_HIGH)) != 0))
+    violated = float(np.mean((status & int(LawStatus.SIGN_VIOLATED)) != 0))
+    peak, burst = bursts(weights) if weights.size else (math.nan, math.nan)
+    kept = {}
+    if spec.keep_signals:
+        stride = 20
+        kept = {'time': time[::stride], 'reference': reference[::stride],
+                'output': signals['output'][::stride], 'command': signals['command'][::stride]}
+        if weights.size:
+            kept['weights'] = weights[::stride]
+    return Result(spec, rows, m, unstable, saturated, violated, error_variance, peak, burst,
+                  [float(c) for c in weights[-1]] if weights.size else [],
+                  clock.perf_counter() - start, resets, kept)
+
+
+def pi_tuning(rig: str = 'single_wire') -> tuple[float, float, dict[str, float]]:
+    """
+    Tune the PI baseline by SIMC (Skogestad 2003) from an open-loop step of the rig.
+
+    The rig is brought to 2.2 V from below (the heating branch, mid-stroke), then stepped to
+    2.4 V; a first-order-plus-dead-time model is fitted (gain K from the change, dead time at
+    5 % of it, time constant at 63 %). SIMC with tau_c = theta: kp = tau / (K (tau_c + theta)),
+    ti = min(tau, 4 (tau_c + theta)). Returns (kp, ti, the fitted model).
+    """
+    plant = SingleWire(load_rig(rig))
+    for _ in range(int(40.0 / DT)):
+        plant.step(2.2, DT)
+    before = plant.displacement
+    y = np.array([plant.step(2.4, DT) for _ in range(int(40.0 / DT))])
+    gain = (y[-1] - before) / 0.2
+    change = y - before
+    theta = float(np.argmax(change >= 0.05 * change[-1]) * DT)
+    tau = float(np.argmax(change >= 0.632 * change[-1]) * DT) - theta
+    kp = tau / (gain * 2.0 * theta)
+    ti = min(tau, 8.0 * theta)
+    return kp, ti, {'gain m/V': gain, 'dead time s': theta, 'time constant s': tau}
