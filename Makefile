@@ -22,6 +22,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_core.py
 	$(BIN)/python bench/bench_plant.py
+	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py
+	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --recorder
 
 venv: $(STAMP)
 
