@@ -310,24 +310,24 @@ class DisturbanceSchedule:
     def __init__(self, events: list[DisturbanceEvent], name: str = '') -> None:
         self.name = name
         self.events = sorted(events, key=lambda e: e.start)
+        self._boundaries = sorted({t for e in self.events for t in (e.start, e.end)})
         self._base: dict[str, float] | None = None
-        self._active: tuple[int, ...] = ()
+        self._valid_from = math.inf  # the values set hold for t in [valid_from, valid_until)
+        self._valid_until = -math.inf
 
     def active(self, t: float) -> tuple[int, ...]:
         """Return the indices of the events in force at time t (s)."""
         return tuple(i for i, e in enumerate(self.events) if e.start <= t < e.end)
 
     def apply(self, rig: Any, t: float) -> None:
-        """Set the rig's disturbance inputs for time t."""
+        """Set the rig's disturbance inputs for time t (cheap unless an event starts or ends)."""
+        if self._valid_from <= t < self._valid_until:
+            return
         if self._base is None:
             self._base = {'air_speed': rig.air_speed,
                           'ambient_temperature': rig.ambient_temperature}
-        active = self.active(t)
-        if active == self._active:
-            return
-        self._active = active
         values = dict(self._base)
-        for i in active:
+        for i in self.active(t):
             event = self.events[i]
             for field in self._FIELDS:
                 value = getattr(event, field)
@@ -335,6 +335,10 @@ class DisturbanceSchedule:
                     values[field] = value
         rig.air_speed = values['air_speed']
         rig.ambient_temperature = values['ambient_temperature']
+        earlier = [b for b in self._boundaries if b <= t]
+        later = [b for b in self._boundaries if b > t]
+        self._valid_from = earlier[-1] if earlier else -math.inf
+        self._valid_until = later[0] if later else math.inf
 
 
 def load_disturbances(name: str | os.PathLike[str],
