@@ -63,6 +63,15 @@ class LawStatus(enum.IntFlag):
         return bool(self & (LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH))
 
 
+SATURATED = LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH
+"""Either saturation flag."""
+
+
+def status_share(status: NDArray[np.int64], flags: LawStatus) -> float:
+    """Return the share of samples whose recorded ``LawStatus`` has any of ``flags``."""
+    return float(np.mean((status & int(flags)) != 0)) if status.size else 0.0
+
+
 def horizon_matrices(a_matrix: FloatArray, b_vector: FloatArray,
                      horizon: int) -> tuple[FloatArray, FloatArray]:
     """

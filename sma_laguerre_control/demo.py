@@ -66,10 +66,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    if label != 'plant'):
                 print('demo: a node died; see its log in', run / 'logs', file=sys.stderr)
                 break
-        plant_code = graph.processes['plant'].poll()
-        codes = graph.stop()
+        codes = graph.stop()  # an exited process keeps its exit code; a running one gets SIGINT
     elapsed = time.monotonic() - start
-    codes['plant'] = plant_code if plant_code is not None else codes.get('plant')
     failed = {label: code for label, code in codes.items() if code != 0}
     print(f'{duration:g} s simulated in {elapsed:.0f} s of wall time; exit codes: '
           + ', '.join(f'{label} {code}' for label, code in codes.items()))

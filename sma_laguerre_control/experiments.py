@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import analysis
-from .control import LawStatus, PIController
+from .control import LawStatus, PIController, SATURATED, status_share
 from .loop import ClosedLoop, LoopSettings
 from .plant import AntagonisticPair, MeasuredPlant, SingleWire
 from .plant.scenario import load_disturbances, load_reference, load_rig
@@ -181,9 +181,8 @@ def run(spec: Spec) -> Result:
     m = analysis.means(rows)
     unstable = m.unsettled > len(rows) / 2 or m.MSSE > 50.0
     status = signals['status']
-    saturated = float(np.mean((status & int(LawStatus.SATURATED_LOW
-                                            | LawStatus.SATURATED_HIGH)) != 0))
-    violated = float(np.mean((status & int(LawStatus.SIGN_VIOLATED)) != 0))
+    saturated = status_share(status, SATURATED)
+    violated = status_share(status, LawStatus.SIGN_VIOLATED)
     peak, burst = bursts(weights) if weights.size else (math.nan, math.nan)
     kept = {}
     if spec.keep_signals:

@@ -20,7 +20,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .control import LawStatus, PredictiveLaw
+from .control import PredictiveLaw, SATURATED, status_share
 from .identification import DirectionalForgettingRLS, ExponentialForgettingRLS
 from .laguerre import LaguerreFilter
 from .model_input import ModelInput
@@ -103,8 +103,7 @@ class LoopResult:
     @property
     def saturated_share(self) -> float:
         """Return the share of samples in which the saturation acted."""
-        mask = LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH
-        return float(np.mean((self.status & int(mask)) != 0))
+        return status_share(self.status, SATURATED)
 
 
 class ClosedLoop:

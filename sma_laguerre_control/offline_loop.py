@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from . import analysis
-from .control import LawStatus
+from .control import LawStatus, SATURATED, status_share
 from .loop import ALGORITHMS, ClosedLoop, LoopResult, LoopSettings
 from .model_input import ModelInput
 from .plant import FirstOrderPlant
@@ -58,9 +58,8 @@ def report(result: LoopResult) -> list[str]:
     starts = [int(np.searchsorted(result.time, step.start_s)) for step in rows] + [None]
     for i, (a, b) in enumerate(zip(starts[:-1], starts[1:])):
         status = result.status[a:b]
-        shares = [100.0 * float(np.mean((status & int(flags)) != 0)) for flags in
-                  (LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
-                   LawStatus.SIGN_VIOLATED)]
+        shares = [100.0 * status_share(status, flags)
+                  for flags in (SATURATED, LawStatus.GUARDED, LawStatus.SIGN_VIOLATED)]
         lines[i + 1] += f' {shares[0]:6.1f} {shares[1]:7.1f} {shares[2]:11.1f}'
     return lines
 

@@ -17,7 +17,8 @@ import numpy as np
 from . import experiments as ex
 
 
-def _f(value: float | None, digits: int = 1) -> str:
+def fmt(value: float | None, digits: int = 1) -> str:
+    """Format a criterion for a table (a dash for NaN or None)."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return '–'
     return f'{value:.{digits}f}'
@@ -26,7 +27,7 @@ def _f(value: float | None, digits: int = 1) -> str:
 def _criteria(result: ex.Result) -> str:
     m = result.means
     unsettled = f' ({m.unsettled} not settled)' if m.unsettled else ''
-    return (f'{_f(m.MO)} | {_f(m.MST)}{unsettled} | {_f(m.MSSE)} | {_f(m.MOS)}'
+    return (f'{fmt(m.MO)} | {fmt(m.MST)}{unsettled} | {fmt(m.MSSE)} | {fmt(m.MOS)}'
             f' | {"yes" if result.unstable else "no"}')
 
 
@@ -52,11 +53,11 @@ def _table2(results: list[ex.Result]) -> list[str]:
                     if run is None:
                         continue
                     value = (run.means.MO, run.means.MST, run.means.MSSE, run.means.MOS)[c]
-                    parts.append('n.a.' if run.unstable and c == 0 else _f(value))
+                    parts.append('n.a.' if run.unstable and c == 0 else fmt(value))
                     if r == 0.0:
                         break
                 paper = ex.PAPER_TABLE2[(hp, r)]
-                parts.append('n.a.' if paper is None else _f(paper[c]))
+                parts.append('n.a.' if paper is None else fmt(paper[c]))
                 cells.append(' / '.join(parts))
             lines.append(f'| {hp} | {name} | ' + ' | '.join(cells) + ' |')
     lines += ['', 'Unstable runs of the simulation (n.a.): ' + (', '.join(
@@ -82,8 +83,8 @@ def _simple(results: list[ex.Result], experiment: str, title: str,
     for r in chosen:
         lines.append(f'| {r.spec.label} | {_criteria(r)} | {100 * r.saturated_share:.0f} | '
                      f'{100 * r.sign_violated_share:.0f} | '
-                     f'{r.identification_error_variance:.2e} | {_f(r.peak_weight, 4)} | '
-                     f'{_f(r.burst_seconds, 2)} | {r.identifier_resets} |')
+                     f'{r.identification_error_variance:.2e} | {fmt(r.peak_weight, 4)} | '
+                     f'{fmt(r.burst_seconds, 2)} | {r.identifier_resets} |')
     return lines + [''] + (extra or [])
 
 

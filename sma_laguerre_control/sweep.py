@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 import json
-import math
 import multiprocessing
 from pathlib import Path
 import sys
 import time
 
 from . import analysis, experiments as ex
+from .report import fmt
 
 EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline')
 R_VALUES = (1e-2, 1e-4, 0.0)
@@ -81,11 +81,6 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='shorten every run to S simulated seconds (default: the protocol)')
     parser.add_argument('--processes', type=int, default=2, help='worker processes')
     return parser.parse_args(argv)
-
-
-def fmt(value: float, digits: int = 1) -> str:
-    """Format a criterion for a table."""
-    return 'nan' if value is None or math.isnan(value) else f'{value:.{digits}f}'
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -21,7 +21,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import math
 import sys
-import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -178,21 +177,19 @@ class Diagnostics:
     second, never in the 1 kHz paths.
     """
 
-    def __init__(self, node: Node, report: Callable[[], tuple[int, str, dict[str, Any]]],
+    def __init__(self, node: Node, report: Callable[[], tuple[bytes, str, dict[str, Any]]],
                  period: float = 1.0) -> None:
         self._node = node
         self._report = report
         self._name = f'{node.get_name()}'
         self._hardware = node.get_fully_qualified_name()
         self._publisher = node.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self._timer = node.create_timer(period, self.publish,
-                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._timer = wall_timer(node, period, self.publish)
 
     def publish(self) -> None:
         """Publish the node's status now."""
         level, message, values = self._report()
-        status = DiagnosticStatus(level=bytes([level]) if isinstance(level, int) else level,
-                                  name=self._name, message=message,
+        status = DiagnosticStatus(level=level, name=self._name, message=message,
                                   hardware_id=self._hardware)
         status.values = [KeyValue(key=k, value=_format(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
@@ -280,9 +277,14 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     return code
 
 
-def monotonic() -> float:
-    """Return a monotonic wall time in seconds (for timeouts and latency)."""
-    return time.monotonic()
+def wall_timer(node: Node, period: float, callback: Callable[[], None]) -> Any:
+    """
+    Create a timer on the steady (wall) clock, whatever the node's use_sim_time.
+
+    For what must go on while simulated time waits: diagnostics, watchdogs, discovery, and
+    repeats a late subscriber needs.
+    """
+    return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def weights_layout(message: Any, order: int) -> None:

@@ -20,14 +20,15 @@ from __future__ import annotations
 
 import math
 import sys
+from time import monotonic
 
 import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .common import (
-    ConfigurationError, Diagnostics, ERROR, main_for, monotonic, OK, Param, ParameterizedNode,
-    read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_seconds, WARN)
+    ConfigurationError, Diagnostics, ERROR, main_for, OK, Param, ParameterizedNode,
+    read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_seconds, wall_timer, WARN)
 from ..control import DEFAULT_PHI_MIN, LawStatus, PredictiveLaw
 from ..identification import DEFAULT_INITIAL_WEIGHT
 from ..laguerre import LaguerreFilter
@@ -99,7 +100,6 @@ class ControllerNode(ParameterizedNode):
         self._pending_since = 0.0
         self._answered = math.nan
         self._previous_stamp = math.nan
-        self._last_sample_time = monotonic()
         self._tripped = False
         self.samples = 0
         self.missed = 0
@@ -110,9 +110,8 @@ class ControllerNode(ParameterizedNode):
         self._window = 0
         self._latency_max = 0.0
         self._latency_sum = 0.0
-        self._received_at = 0.0
-        from rclpy.clock import Clock, ClockType
-        self.create_timer(0.05, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._received_at = monotonic()  # the watchdog counts from here until the first sample
+        wall_timer(self, 0.05, self._watchdog)
         Diagnostics(self, self._report)
 
     @staticmethod
@@ -145,7 +144,6 @@ class ControllerNode(ParameterizedNode):
     def _on_sample(self, message: JointState) -> None:
         stamp = stamp_seconds(message.header.stamp)
         self._received_at = monotonic()
-        self._last_sample_time = self._received_at
         if self._tripped:
             self._tripped = False
             self.get_logger().info('measurements are back: control resumes')
@@ -192,7 +190,7 @@ class ControllerNode(ParameterizedNode):
         waited = now - self._pending_since
         if self._pending is not None and waited > self.values['weights_timeout']:
             self._compute()
-        if now - self._last_sample_time > self.values['measurement_timeout']:
+        if now - self._received_at > self.values['measurement_timeout']:
             if not self._tripped:
                 self._tripped = True
                 self.watchdog_trips += 1

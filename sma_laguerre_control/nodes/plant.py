@@ -17,6 +17,7 @@ deterministic for a seed and runs as fast as the loop allows.
 from __future__ import annotations
 
 import sys
+from time import monotonic
 
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock as ClockMessage
@@ -24,7 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .common import (
-    CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, main_for, monotonic, OK, Param,
+    CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, main_for, OK, Param,
     ParameterizedNode, SAMPLE_QOS, SHARED, spin_once, WARN)
 from ..plant import AntagonisticPair, load_disturbances, load_rig, ScenarioError, SingleWire
 

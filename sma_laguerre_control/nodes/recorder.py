@@ -18,7 +18,6 @@ from pathlib import Path
 import sys
 from typing import Any
 
-from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
@@ -26,7 +25,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
 from .common import (
-    ConfigurationError, Diagnostics, main_for, OK, Param, ParameterizedNode, WARN)
+    ConfigurationError, Diagnostics, main_for, OK, Param, ParameterizedNode, wall_timer, WARN)
 
 DEFAULT_TOPICS = ['reference', 'joint_states', 'voltage_command', 'laguerre_weights',
                   'voltage_left', 'voltage_right', '/diagnostics']
@@ -85,7 +84,7 @@ class RecorderNode(ParameterizedNode):
         self._closed = False
         # Discovery runs on wall time: with use_sim_time, simulated time only starts once the
         # plant runs, and a lockstep plant may wait for this recorder to subscribe.
-        self.create_timer(0.1, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        wall_timer(self, 0.1, self._discover)
         Diagnostics(self, self._report)
         self.get_logger().info(f'recording to {path} ({v["storage"]})')
 

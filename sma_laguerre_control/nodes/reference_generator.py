@@ -24,7 +24,7 @@ from std_msgs.msg import Float64
 
 from .common import (
     ConfigurationError, Diagnostics, LATCHED_QOS, main_for, OK, Param, ParameterizedNode,
-    SAMPLE_QOS, stamp_seconds)
+    SAMPLE_QOS, stamp_seconds, wall_timer)
 from ..plant.scenario import load_reference, ReferenceProfile, ScenarioError
 
 PARAMS = (
@@ -66,9 +66,7 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self._publisher.publish(self._message)
         # Repeat the current value at 10 Hz of wall time: a subscriber that matched after a
         # publication (volatile, as ros2 topic pub needs) still gets it; a repeat changes nothing.
-        from rclpy.clock import Clock, ClockType
-        self.create_timer(0.1, lambda: self._publisher.publish(self._message),
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        wall_timer(self, 0.1, lambda: self._publisher.publish(self._message))
         self.changes = 0
         self.elapsed = 0.0
         Diagnostics(self, self._report)

@@ -27,6 +27,22 @@ import math
 _MAX_PAIRS = 256
 
 
+def _cosine_cdf(s: float) -> float:
+    """Return the Liang-Rogers cosine curve on [0, 1] of the normalised input s."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return 0.5 - 0.5 * math.cos(math.pi * s)
+
+
+def _cosine_density(s: float) -> float:
+    """Return d(_cosine_cdf)/ds."""
+    if s <= 0.0 or s >= 1.0:
+        return 0.0
+    return 0.5 * math.pi * math.sin(math.pi * s)
+
+
 class CosinePreisach:
     """
     Austenite fraction as a hysteresis operator of the effective temperature (degC).
@@ -83,36 +99,20 @@ class CosinePreisach:
         self._open_max_cdf = self.up_cdf(self._open_max)
         self._input = self._extreme
 
-    # The two cosine distributions of the thresholds and their densities.
+    # The two threshold distributions: the same cosine curve over [As, Af] and [Mf, Ms].
     def up_cdf(self, x: float) -> float:
         """Return GA(x): the share of up thresholds at or below x (major heating branch)."""
-        s = (x - self._as) / self._a_span
-        if s <= 0.0:
-            return 0.0
-        if s >= 1.0:
-            return 1.0
-        return 0.5 - 0.5 * math.cos(math.pi * s)
+        return _cosine_cdf((x - self._as) / self._a_span)
 
     def down_cdf(self, x: float) -> float:
         """Return GM(x): the share of down thresholds at or below x (major cooling branch)."""
-        s = (x - self._mf) / self._m_span
-        if s <= 0.0:
-            return 0.0
-        if s >= 1.0:
-            return 1.0
-        return 0.5 - 0.5 * math.cos(math.pi * s)
+        return _cosine_cdf((x - self._mf) / self._m_span)
 
     def _up_density(self, x: float) -> float:
-        s = (x - self._as) / self._a_span
-        if s <= 0.0 or s >= 1.0:
-            return 0.0
-        return 0.5 * math.pi * math.sin(math.pi * s) / self._a_span
+        return _cosine_density((x - self._as) / self._a_span) / self._a_span
 
     def _down_density(self, x: float) -> float:
-        s = (x - self._mf) / self._m_span
-        if s <= 0.0 or s >= 1.0:
-            return 0.0
-        return 0.5 * math.pi * math.sin(math.pi * s) / self._m_span
+        return _cosine_density((x - self._mf) / self._m_span) / self._m_span
 
     @property
     def value(self) -> float:

@@ -195,7 +195,6 @@ class AntagonisticPair(_Rig):
                              f' in [0, 1], got {oriented:.3f}')
         self.left = Wire(wp, self.ambient_temperature, tension, oriented)
         self.right = Wire(wp, self.ambient_temperature, tension, oriented)
-        self._displacement = 0.0
         self._displacement = self._equilibrium(0.0)
         self._commit(self._displacement)
         self._origin = self._displacement

@@ -247,24 +247,23 @@ class Wire:
             return modulus * full, modulus
         return stress, modulus / (1.0 + k)
 
-    def set_strain(self, strain: float) -> float:
-        """Commit a strain: update stress and detwinning; return the stress."""
-        stress, _ = self.stress_at(strain)
-        martensite = 1.0 - self.austenite_fraction
-        oriented = martensite * self.orientation(stress)
+    def _detwin(self, stress: float) -> None:
+        """Stress detwins martensite, irreversibly: xi_S >= g(sigma) (1 - xi_A)."""
+        oriented = (1.0 - self.austenite_fraction) * self.orientation(stress)
         if oriented > self.oriented_fraction:
             self.oriented_fraction = oriented
         self.stress = stress
+
+    def set_strain(self, strain: float) -> float:
+        """Commit a strain: update stress and detwinning; return the stress."""
+        stress, _ = self.stress_at(strain)
+        self._detwin(stress)
         self.strain = strain
         return stress
 
     def set_stress(self, stress: float) -> float:
         """Commit a stress (a dead load): update detwinning and strain; return the strain."""
-        martensite = 1.0 - self.austenite_fraction
-        oriented = martensite * self.orientation(stress)
-        if oriented > self.oriented_fraction:
-            self.oriented_fraction = oriented
-        self.stress = stress
+        self._detwin(stress)
         self.strain = self.strain_at(stress)
         return self.strain
 
