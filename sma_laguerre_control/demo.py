@@ -73,6 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           + ', '.join(f'{label} {code}' for label, code in codes.items()))
     if failed or not bag.exists():
         print(f'demo: failed ({failed}); logs in {run / "logs"}', file=sys.stderr)
+        print(graph.failures(codes), file=sys.stderr)
         return 1
     print(f'analyze {bag}:', flush=True)
     return analyze.main([str(bag)])

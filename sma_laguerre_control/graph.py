@@ -138,6 +138,21 @@ class Graph:
                 codes[label] = process.wait()
         return codes
 
+    def log_tail(self, label: str, lines: int = 40) -> str:
+        """Return the last lines of one process's log ('' without a log directory)."""
+        if self.log_dir is None:
+            return ''
+        path = self.log_dir / f'{label}.log'
+        if not path.exists():
+            return ''
+        text = path.read_bytes().decode(errors='replace')
+        return '\n'.join(text.splitlines()[-lines:])
+
+    def failures(self, codes: Mapping[str, int]) -> str:
+        """Describe the processes that exited with a code other than 0, with their logs."""
+        return '\n'.join(f'{label} exited with {code}:\n{self.log_tail(label)}'
+                         for label, code in codes.items() if code != 0)
+
     def close(self) -> None:
         """Stop everything still running and close the logs."""
         running = [label for label, p in self.processes.items() if p.poll() is None]

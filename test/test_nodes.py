@@ -61,7 +61,7 @@ def lockstep_run(graph, names, plant_params, listeners, wall_limit):
                           'start_delay': 0.5, **plant_params})
     assert graph.wait('plant', timeout=wall_limit) == 0
     codes = graph.stop()
-    assert all(code == 0 for code in codes.values()), codes
+    assert all(code == 0 for code in codes.values()), graph.failures(codes)
 
 
 def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
@@ -83,7 +83,7 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
             time.sleep(0.1)
         assert plant.poll() == 0
         codes = graph.stop()
-        assert all(code == 0 for code in codes.values()), codes
+        assert all(code == 0 for code in codes.values()), graph.failures(codes)
     signals = analysis.read_bag(bag)
     for topic in ('/reference', '/joint_states', '/voltage_command', '/laguerre_weights',
                   '/diagnostics'):
@@ -227,7 +227,7 @@ def test_nodes_exit_cleanly_on_sigint_and_sigterm_and_the_bag_reads_back(tmp_pat
         codes = graph.stop(['recorder', 'controller', 'antagonistic_split'], signal.SIGTERM)
         codes.update(graph.stop(['plant', 'identifier', 'reference_generator'],
                                 signal.SIGINT))
-    assert codes == dict.fromkeys(codes, 0), codes
+    assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
     signals = analysis.read_bag(bag)
     assert signals.topics['/joint_states'] > 500
     assert (bag / 'metadata.yaml').read_text().count('offered_qos_profiles') >= 5

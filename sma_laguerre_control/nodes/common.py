@@ -17,10 +17,14 @@ QoS (README, "Topics and QoS", says why):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
+import faulthandler
 import math
+import signal
 import sys
+import threading
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -32,6 +36,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -208,14 +213,27 @@ def stamp_seconds(stamp: Any) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+_STOP = threading.Event()
+"""Set by SIGINT or SIGTERM (see main_for); the node loops end at their next spin."""
+
+
+def _request_stop(signum: int, _frame: Any) -> None:
+    _STOP.set()
+
+
+def stop_requested() -> bool:
+    """Return True once SIGINT or SIGTERM has arrived or ROS has been shut down."""
+    return _STOP.is_set() or not rclpy.ok()
+
+
 def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
     """
-    Spin once; return False once ROS is shut down (by SIGINT or SIGTERM).
+    Spin once; return False once a stop is requested (SIGINT, SIGTERM or shutdown).
 
-    A signal can shut the context down between the check and the wait; the error rclpy then
+    A shutdown by another thread can land between the check and the wait; the error rclpy then
     raises means "stop", not a failure.
     """
-    if not rclpy.ok():
+    if stop_requested():
         return False
     try:
         executor.spin_once(timeout_sec=timeout)
@@ -226,15 +244,22 @@ def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
     return True
 
 
-def spin(node: Node) -> None:
-    """Spin until shutdown with a loop that SIGINT and SIGTERM can end."""
+@contextmanager
+def executor_for(node: Node) -> Iterator[SingleThreadedExecutor]:
+    """Yield a single-threaded executor spinning ``node``; shut it down on the way out."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
+        yield executor
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def spin(node: Node) -> None:
+    """Spin until a stop is requested, with a loop that SIGINT and SIGTERM can end."""
+    with executor_for(node) as executor:
         while spin_once(executor, 0.1):
             pass
-    finally:
-        executor.remove_node(node)
 
 
 def usage(node_class: type[Node], params: Sequence[Param]) -> str:
@@ -250,12 +275,23 @@ def usage(node_class: type[Node], params: Sequence[Param]) -> str:
 
 
 def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
-    """Run a node until SIGINT or SIGTERM; return the process exit code."""
+    """
+    Run a node until SIGINT or SIGTERM; return the process exit code.
+
+    The signals only set a flag that the node's loop polls (every 0.1 s at most); the loop then
+    returns, the node is destroyed (the recorder closes its bag) and ROS is shut down, all on
+    the main thread. rclpy's own handlers are not installed: they shut the context down from a
+    thread of their own while the main thread may be taking a message, and a recorder stopped
+    that way in the middle of a run died of SIGSEGV (once in CI, exit code -11).
+    """
     argv = sys.argv[1:] if args is None else list(args)
     if argv and argv[0] in ('-h', '--help'):
         print(usage(node_class, getattr(node_class, 'PARAMS', ())))
         return 0
-    rclpy.init(args=args)
+    faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
@@ -265,7 +301,7 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
             runner()
         else:
             spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except ConfigurationError as error:
         print(f'{node_class.__name__}: {error}', file=sys.stderr)

@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .common import (
-    CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, main_for, OK, Param,
+    CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, executor_for, main_for, OK, Param,
     ParameterizedNode, SAMPLE_QOS, SHARED, spin_once, WARN)
 from ..plant import AntagonisticPair, load_disturbances, load_rig, ScenarioError, SingleWire
 
@@ -171,8 +171,10 @@ class PlantNode(ParameterizedNode):
 
     def run(self) -> None:
         """Spin (realtime) or step in lockstep until shutdown or the duration is reached."""
-        executor = SingleThreadedExecutor()
-        executor.add_node(self)
+        with executor_for(self) as executor:
+            self._run(executor)
+
+    def _run(self, executor: SingleThreadedExecutor) -> None:
         if not self.lockstep:
             while not self._done and spin_once(executor, 0.1):
                 pass
