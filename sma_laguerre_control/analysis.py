@@ -185,7 +185,12 @@ class BagSignals:
     applied: np.ndarray
     """Input applied over the period before each sample (JointState effort), V."""
     reference: np.ndarray | None
-    """Reference in force at each sample (by the bag's receive times), m; None: no topic."""
+    """
+    Reference in force at each sample, m; None: no topic.
+
+    From reference_stamped where the bag has it (lockstep with the reference_generator: each
+    message names the sample it is for), else from reference by the bag's receive times.
+    """
     command_time: np.ndarray | None
     command: np.ndarray | None
     """voltage_command by receive time, V; None: no topic."""
@@ -208,7 +213,8 @@ def _topic(namespace: str, name: str) -> str:
 
 def read_bag(path: str | Path, namespace: str = '', measurement: str = 'joint_states',
              reference: str = 'reference', command: str = 'voltage_command',
-             weights: str = 'laguerre_weights') -> BagSignals:
+             weights: str = 'laguerre_weights',
+             reference_stamped: str = 'reference_stamped') -> BagSignals:
     """
     Read the controller's topics from a rosbag2 bag: a directory (mcap or sqlite3) or a file.
 
@@ -228,7 +234,7 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = 'joint_st
         raise BagError(f'{path}: no such bag')
     names = {key: _topic(namespace, name) for key, name in (
         ('measurement', measurement), ('reference', reference), ('command', command),
-        ('weights', weights))}
+        ('weights', weights), ('reference_stamped', reference_stamped))}
     series: dict[str, list] = {key: [] for key in names}
     try:
         with AnyReader([path]) as reader:
@@ -241,7 +247,11 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = 'joint_st
             for connection, stamp, raw in reader.messages(connections=list(wanted.values())):
                 m = reader.deserialize(raw, connection.msgtype)
                 key = key_of[connection.topic]
-                if key == 'measurement':
+                if key == 'reference_stamped':
+                    if len(m.position):
+                        series[key].append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                                            m.position[0]))
+                elif key == 'measurement':
                     series[key].append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
                                         m.position[0], m.effort[0] if len(m.effort) else math.nan))
                 elif key == 'weights':
@@ -262,7 +272,13 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = 'joint_st
     order = np.argsort(data[:, 0], kind='stable')
     time, output, applied = data[order, 0], data[order, 1], data[order, 2]
     ref = None
-    if series['reference']:
+    if series['reference_stamped']:
+        r = np.array(series['reference_stamped'], dtype=float)
+        r = r[np.argsort(r[:, 0], kind='stable')]
+        # the stamps are sample times (ns in the bag, floats here): match within a microsecond
+        index = np.searchsorted(r[:, 0], time + 1e-6, side='right') - 1
+        ref = r[np.clip(index, 0, None), 1]
+    elif series['reference']:
         r = np.array(series['reference'], dtype=float)
         index = np.searchsorted(r[:, 0], time, side='right') - 1
         ref = r[np.clip(index, 0, None), 1]  # before the first message: the first value

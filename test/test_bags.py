@@ -122,3 +122,46 @@ def test_truncated_and_missing_bags_give_a_clear_error(tmp_path, capsys):
     write_rosbags(tmp_path / 'bag', StoragePlugin.MCAP)
     with pytest.raises(analysis.BagError, match='no measurement topic /robot/joint_states'):
         analysis.read_bag(tmp_path / 'bag', namespace='robot')
+
+
+def test_reference_stamped_names_the_sample_a_late_float64_does_not(tmp_path):
+    """With reference_stamped in the bag, the reference per sample does not depend on receipt."""
+    JointState = TYPESTORE.types['sensor_msgs/msg/JointState']
+    Header = TYPESTORE.types['std_msgs/msg/Header']
+    Time = TYPESTORE.types['builtin_interfaces/msg/Time']
+    Float64 = TYPESTORE.types['std_msgs/msg/Float64']
+    t, reference, y = signals(2.0)
+    reference = np.where(t < 1.0, 2e-3, 1e-3)
+    late = int(round(2.5 * DT * 1e9))  # the Float64 change is received 2.5 samples late
+
+    def state(ns, value, name):
+        stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return JointState(header=Header(stamp=stamp, frame_id=''), name=[name],
+                          position=np.array([value]), velocity=np.array([0.0]),
+                          effort=np.array([1.0]))
+
+    for stamped in (False, True):
+        path = tmp_path / f'bag{stamped}'
+        with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            kinds = {'/reference': 'std_msgs/msg/Float64',
+                     '/joint_states': 'sensor_msgs/msg/JointState',
+                     '/reference_stamped': 'sensor_msgs/msg/JointState'}
+            connections = {topic: writer.add_connection(topic, kind, typestore=TYPESTORE)
+                           for topic, kind in kinds.items() if stamped or 'stamped' not in topic}
+
+            def write(topic, ns, message):
+                writer.write(connections[topic], ns,
+                             TYPESTORE.serialize_cdr(message, kinds[topic]))
+
+            write('/reference', 0, Float64(data=2e-3))
+            for k in range(t.size):
+                ns = int(round(t[k] * 1e9))
+                if stamped and k + 1 < t.size:  # sent on sample k, for sample k + 1
+                    write('/reference_stamped', ns,
+                          state(ns + int(round(DT * 1e9)), float(reference[k + 1]), 'reference'))
+                if k == 1000:
+                    write('/reference', ns + late, Float64(data=1e-3))
+                write('/joint_states', ns, state(ns, float(y[k]), 'wire'))
+        bag = analysis.read_bag(path)
+        first_low = int(np.flatnonzero(bag.reference == 1e-3)[0])
+        assert first_low == (1000 if stamped else 1003), stamped

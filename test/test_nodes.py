@@ -53,6 +53,19 @@ def probe(domain_id):
         rclpy.shutdown(context=context)
 
 
+def diagnostic_values(bag, node_name, key):
+    """Return the values of one key in a node's /diagnostics messages recorded in a bag."""
+    from rosbags.highlevel import AnyReader
+    values = []
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == '/diagnostics']
+        for connection, _, raw in reader.messages(connections=connections):
+            for status in reader.deserialize(raw, connection.msgtype).status:
+                if status.name.endswith(node_name):
+                    values += [kv.value for kv in status.values if kv.key == key]
+    return values
+
+
 def lockstep_run(graph, names, plant_params, listeners, wall_limit):
     """Start nodes in lockstep, then the plant; wait for the plant to finish its duration."""
     for name, params in names:
@@ -129,6 +142,31 @@ def test_rig_b_graph_splits_the_command_by_sign(tmp_path):
     assert (command < 0.0).any() and (command > 0.0).any()  # both wires were driven
     effort = np.array(series['/joint_states'])
     assert np.all(np.abs(effort) <= 3.0)
+
+
+def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path):
+    """Two lockstep runs of the same steps give the same samples, bit for bit."""
+    runs = []
+    for run in range(2):
+        bag = tmp_path / f'bag{run}'
+        with Graph(116, Graph.config('single_wire'), log_dir=tmp_path / f'logs{run}') as graph:
+            lockstep_run(graph, [
+                ('recorder', {'output': str(bag), 'use_sim_time': True}),
+                ('identifier', {}), ('controller', {}),
+                ('reference_generator', {'levels': [1e-3, 3e-3, 2e-3], 'step_duration': 1.0}),
+            ], {'duration': 3.0}, listeners=4, wall_limit=240.0)
+        runs.append(analysis.read_bag(bag))
+    first, second = runs
+    assert first.time.size == second.time.size == 3001
+    np.testing.assert_array_equal(first.output, second.output)
+    np.testing.assert_array_equal(first.applied, second.applied)  # every command the same
+    # reference_stamped names its sample: each level starts exactly at its step time
+    changes = first.time[1:][np.diff(first.reference) != 0.0]
+    np.testing.assert_allclose(changes, [1.0, 2.0], atol=1e-9)
+    assert first.reference[0] == 1e-3 and first.reference[-1] == 2e-3
+    # the controller waited for each sample's stamped reference instead of timing out
+    stale = diagnostic_values(tmp_path / 'bag0', 'controller', 'stale references')
+    assert stale and set(stale) == {'0'}
 
 
 def set_parameters(node, spin, target, values):

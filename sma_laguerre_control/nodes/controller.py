@@ -8,6 +8,16 @@ uses the weights identified from the same sample (C_k, tagged with its time), as
 loop does; it waits for them up to ``weights_timeout`` s. In realtime it uses the latest
 weights it has, without waiting.
 
+References: ``reference`` (std_msgs/Float64, from any tool) sets the reference from the sample
+that follows its arrival. In lockstep, ``reference_stamped`` (sensor_msgs/JointState; the
+reference_generator sends one per sample, stamped with the sample it is for) takes precedence:
+once one has arrived, the controller also waits (up to ``weights_timeout``) for the stamped
+reference of each sample and uses it, so a change takes effect at exactly the sample the
+profile says, whatever the scheduling, and a lockstep run is repeatable. It waits from the
+first sample if reference_stamped has a publisher then, else from the first stamped reference
+it receives. Without a reference_generator nothing changes: the controller never waits for a
+reference nobody stamps.
+
 Safety: the command is always within [voltage_min, voltage_max]. A reference that is not
 finite or lies outside [reference_min, reference_max] is refused with a warning and the last
 valid one is kept. If no measurement arrives for ``measurement_timeout`` s (wall time), the
@@ -50,6 +60,8 @@ PARAMS = SHARED + (
     Param('gain_sign', 1.0, 'expected sign of the plant gain (+1 or -1)', -1.0, 1.0,
           read_only=True),
 )
+TIMED_RING = 64
+"""Stamped references held ahead of the sample they are for (lockstep keeps this under 3)."""
 COUNTED = (LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
            LawStatus.SIGN_VIOLATED, LawStatus.INVALID)
 
@@ -96,6 +108,17 @@ class ControllerNode(ParameterizedNode):
         self.create_subscription(Float64MultiArray, 'laguerre_weights', self._on_weights,
                                  SAMPLE_QOS)
         self.create_subscription(Float64, 'reference', self._on_reference, REFERENCE_QOS)
+        # Stamped references (lockstep): a ring of (sample time, value) not yet in force.
+        self._timed = False
+        self._timed_latest = -math.inf
+        self._timed_stamps = np.zeros(TIMED_RING)
+        self._timed_values = np.zeros(TIMED_RING)
+        self._timed_head = 0  # next slot to write
+        self._timed_tail = 0  # next slot to read
+        self._timed_valid = v['initial_reference']
+        if self.lockstep:
+            self.create_subscription(JointState, 'reference_stamped', self._on_stamped_reference,
+                                     SAMPLE_QOS)
         self._pending: tuple[float, float] | None = None  # (stamp, y) awaiting weights
         self._pending_since = 0.0
         self._answered = math.nan
@@ -104,6 +127,7 @@ class ControllerNode(ParameterizedNode):
         self.samples = 0
         self.missed = 0
         self.stale_weights = 0
+        self.stale_references = 0
         self.refused_references = 0
         self.watchdog_trips = 0
         self._counts = [0] * len(COUNTED)
@@ -120,16 +144,54 @@ class ControllerNode(ParameterizedNode):
             raise ValueError('reference_min must be below reference_max')
 
     # Inputs -------------------------------------------------------------------------------
-    def _on_reference(self, message: Float64) -> None:
-        value = message.data
+    def _valid_reference(self, value: float) -> bool:
         low, high = self.values['reference_min'], self.values['reference_max']
-        if not low <= value <= high:  # NaN fails too
-            self.refused_references += 1
-            self.get_logger().warning(
-                f'reference {value!r} m refused: not a number within [{low:g}, {high:g}] m; '
-                f'keeping {self.reference:g} m', throttle_duration_sec=1.0)
+        if low <= value <= high:  # NaN fails too
+            return True
+        self.refused_references += 1
+        self.get_logger().warning(
+            f'reference {value!r} m refused: not a number within [{low:g}, {high:g}] m; '
+            f'keeping {self.reference:g} m', throttle_duration_sec=1.0)
+        return False
+
+    def _on_reference(self, message: Float64) -> None:
+        if self._valid_reference(message.data):
+            self.reference = message.data
+
+    def _on_stamped_reference(self, message: JointState) -> None:
+        if not len(message.position):
             return
-        self.reference = value
+        if self._valid_reference(message.position[0]):
+            self._timed_valid = message.position[0]
+        stamp = stamp_seconds(message.header.stamp)
+        head = self._timed_head
+        self._timed_stamps[head] = stamp
+        self._timed_values[head] = self._timed_valid
+        self._timed_head = (head + 1) % TIMED_RING
+        if self._timed_head == self._timed_tail:  # full: drop the oldest
+            self._timed_tail = (self._timed_tail + 1) % TIMED_RING
+        self._timed = True
+        if stamp > self._timed_latest:
+            self._timed_latest = stamp
+        if self._pending is not None and self._ready(self._pending[0]):
+            self._compute()
+
+    def _ready(self, stamp: float) -> bool:
+        """Return True once the weights and (if stamped) the reference of a sample are in."""
+        if self._weights_stamp != stamp:
+            return False
+        return not self._timed or self._timed_latest > stamp - 0.5 * self._dt
+
+    def _take_reference(self, stamp: float) -> None:
+        """Put in force the stamped references up to sample time ``stamp``."""
+        if self._timed_latest <= stamp - 0.5 * self._dt:
+            self.stale_references += 1
+        limit = stamp + 0.5 * self._dt
+        tail = self._timed_tail
+        while tail != self._timed_head and self._timed_stamps[tail] < limit:
+            self.reference = self._timed_values[tail]
+            tail = (tail + 1) % TIMED_RING
+        self._timed_tail = tail
 
     def _on_weights(self, message: Float64MultiArray) -> None:
         stamp, weights = read_weights(message)
@@ -138,7 +200,7 @@ class ControllerNode(ParameterizedNode):
         for i, c in enumerate(weights):
             self.weights[i] = c
         self._weights_stamp = stamp
-        if self._pending is not None and self._pending[0] == stamp:
+        if self._pending is not None and self._ready(self._pending[0]):
             self._compute()
 
     def _on_sample(self, message: JointState) -> None:
@@ -156,11 +218,14 @@ class ControllerNode(ParameterizedNode):
             self._compute()  # a newer sample arrived: answer the old one with what we have
         if stamp - self._previous_stamp > 1.5 * self._dt:
             self.missed += int(round((stamp - self._previous_stamp) / self._dt)) - 1
+        if self.lockstep and self._previous_stamp != self._previous_stamp:  # the first sample
+            # A reference_generator in the graph: wait for its stamped reference from sample 0.
+            self._timed = self._timed or self.count_publishers('reference_stamped') > 0
         self._previous_stamp = stamp
         self.filter.advance(self.model_input.to_model(message.effort[0]))
         self._pending = (stamp, message.position[0])
         self._pending_since = self._received_at
-        if not self.lockstep or self._weights_stamp == stamp:
+        if not self.lockstep or self._ready(stamp):
             self._compute()
 
     def _compute(self) -> None:
@@ -168,6 +233,8 @@ class ControllerNode(ParameterizedNode):
         self._pending = None
         if self._weights_stamp != stamp and self.lockstep:
             self.stale_weights += 1
+        if self._timed:
+            self._take_reference(stamp)
         command = self.law.compute(self.reference, measurement, self.filter.state, self.weights)
         self._command.data = command
         self._publisher.publish(self._command)
@@ -209,6 +276,7 @@ class ControllerNode(ParameterizedNode):
             'phi': self.law.phi, 'sign condition (45) violated share': violated,
             'saturated share': saturated, 'guard share': guarded, 'invalid share': invalid,
             'missed samples': self.missed, 'stale weights': self.stale_weights,
+            'stale references': self.stale_references,
             'latency mean s': latency_mean, 'latency max s': self._latency_max,
             'reference m': self.reference, 'command V': self._command.data,
             'refused references': self.refused_references, 'watchdog trips': self.watchdog_trips,

@@ -27,8 +27,8 @@ from rosbags.typesys import get_typestore, Stores
 from .common import (
     ConfigurationError, Diagnostics, main_for, OK, Param, ParameterizedNode, wall_timer, WARN)
 
-DEFAULT_TOPICS = ['reference', 'joint_states', 'voltage_command', 'laguerre_weights',
-                  'voltage_left', 'voltage_right', '/diagnostics']
+DEFAULT_TOPICS = ['reference', 'reference_stamped', 'joint_states', 'voltage_command',
+                  'laguerre_weights', 'voltage_left', 'voltage_right', '/diagnostics']
 PARAMS = (
     Param('topics', DEFAULT_TOPICS, 'topics to record (relative names: in the namespace)',
           read_only=True),

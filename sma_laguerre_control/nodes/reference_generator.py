@@ -8,6 +8,12 @@ sample where the profile changes, as the offline loop does. The current value is
 at 10 Hz of wall time, so that a subscriber that matched late (the controller's is volatile,
 so that ``ros2 topic pub`` works too) gets it; the publisher offers transient local.
 
+In lockstep it also publishes, on every sample k, ``reference_stamped`` (sensor_msgs/JointState:
+header.stamp = the time of sample k + 1, position[0] = the reference for it, m). A Float64
+carries no time, so whether a change published on sample k reaches the controller before or
+after sample k + 1 is up to the scheduler; with the stamp, the controller waits for the
+reference of each sample, and a lockstep run is the same every time.
+
 Profiles: ``variable_steps`` (the paper-style protocol, default), ``sine``, any file of
 sim/references or a path; or a list of steps given as ``levels`` with ``step_duration``.
 ``scale`` and ``offset`` adapt a protocol to a rig (rig B: scaled and shifted so that both
@@ -24,7 +30,7 @@ from std_msgs.msg import Float64
 
 from .common import (
     ConfigurationError, Diagnostics, LATCHED_QOS, main_for, OK, Param, ParameterizedNode,
-    SAMPLE_QOS, stamp_seconds, wall_timer)
+    SAMPLE_QOS, SHARED, stamp_seconds, wall_timer)
 from ..plant.scenario import load_reference, ReferenceProfile, ScenarioError
 
 PARAMS = (
@@ -38,7 +44,7 @@ PARAMS = (
     Param('offset', 0.0, 'reference = scale * profile + offset, m', -0.1, 0.1, read_only=True),
     Param('sample_rate', 1000.0, 'sample rate, Hz (to look one sample ahead)', 1.0, 10000.0,
           read_only=True),
-)
+) + tuple(p for p in SHARED if p.name == 'time_mode')
 
 
 class ReferenceGeneratorNode(ParameterizedNode):
@@ -61,6 +67,12 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self._dt = 1.0 / v['sample_rate']
         self._publisher = self.create_publisher(Float64, 'reference', LATCHED_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
+        self._dt_ns = int(round(1e9 / v['sample_rate']))
+        self._stamped = None
+        if v['time_mode'] == 'lockstep':
+            self._stamped = JointState(name=['reference'], position=[0.0])
+            self._stamped_publisher = self.create_publisher(
+                JointState, 'reference_stamped', SAMPLE_QOS)
         self._start = math.nan
         self._message = Float64(data=self.profile.value(0.0))
         self._publisher.publish(self._message)
@@ -75,14 +87,26 @@ class ReferenceGeneratorNode(ParameterizedNode):
 
     def _on_sample(self, message: JointState) -> None:
         stamp = stamp_seconds(message.header.stamp)
-        if self._start != self._start:  # NaN: the first sample starts the profile
+        first = self._start != self._start  # NaN: the first sample starts the profile
+        if first:
             self._start = stamp
         self.elapsed = stamp - self._start
         value = self.profile.value(self.elapsed + self._dt)
+        if self._stamped is not None:
+            nanoseconds = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+            if first:  # the first sample's own reference, which nothing announced before it
+                self._publish_stamped(nanoseconds, self.profile.value(0.0))
+            self._publish_stamped(nanoseconds + self._dt_ns, value)
         if value != self._message.data:
             self._message.data = value
             self._publisher.publish(self._message)
             self.changes += 1
+
+    def _publish_stamped(self, nanoseconds: int, value: float) -> None:
+        stamp = self._stamped.header.stamp
+        stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+        self._stamped.position[0] = value
+        self._stamped_publisher.publish(self._stamped)
 
     def _report(self):
         return OK, 'publishing', {'profile': self.profile.name, 'reference m': self._message.data,
