@@ -145,7 +145,7 @@ def test_rig_b_graph_splits_the_command_by_sign(tmp_path):
 
 
 def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path):
-    """Two lockstep runs of the same steps give the same samples, bit for bit."""
+    """Two lockstep runs of the same steps give the same samples as each other and offline."""
     runs = []
     for run in range(2):
         bag = tmp_path / f'bag{run}'
@@ -167,6 +167,13 @@ def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path
     # the controller waited for each sample's stamped reference instead of timing out
     stale = diagnostic_values(tmp_path / 'bag0', 'controller', 'stale references')
     assert stale and set(stale) == {'0'}
+    # and the graph computes what the offline closed loop computes, sample for sample
+    from sma_laguerre_control.experiments import make_plant, Spec
+    from sma_laguerre_control.loop import ClosedLoop, LoopSettings
+    reference = np.repeat([1e-3, 3e-3, 2e-3], 1000)
+    offline = ClosedLoop(LoopSettings(), 1e-3).run(make_plant(Spec('graph', 'graph')), reference)
+    np.testing.assert_array_equal(first.output[:3000], offline.output)
+    np.testing.assert_array_equal(first.reference[:3000], reference)
 
 
 def set_parameters(node, spin, target, values):
