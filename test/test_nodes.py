@@ -176,6 +176,32 @@ def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path
     np.testing.assert_array_equal(first.reference[:3000], reference)
 
 
+def test_lockstep_goes_on_when_the_reference_generator_dies(tmp_path):
+    """Killing the generator costs one stale reference, not a wait on every sample."""
+    domain = 117
+    bag = tmp_path / 'bag'
+    with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        graph.start('recorder', {'time_mode': 'lockstep', 'output': str(bag),
+                                 'use_sim_time': True})
+        for name in ('identifier', 'controller', 'reference_generator'):
+            graph.start(name, {'time_mode': 'lockstep'})
+        counted = []
+        node.create_subscription(JointState, 'joint_states', lambda m: counted.append(1), 10)
+        plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 6.0,
+                                      'wait_for_subscribers': 5, 'start_delay': 1.0})
+        assert spin(120.0, lambda: len(counted) > 500)
+        graph.processes['reference_generator'].kill()
+        # at 0.5 s per sample (weights_timeout) the remaining samples would take over an hour
+        assert plant.wait(timeout=240.0) == 0
+        codes = graph.stop(['recorder', 'identifier', 'controller'])
+        assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
+    signals = analysis.read_bag(bag)
+    assert signals.time.size == 6001
+    stale = [int(v) for v in diagnostic_values(bag, 'controller', 'stale references')]
+    assert stale and max(stale) == 1
+
+
 def set_parameters(node, spin, target, values):
     client = node.create_client(SetParameters, f'/{target}/set_parameters')
     assert client.wait_for_service(timeout_sec=10.0)

@@ -15,8 +15,10 @@ once one has arrived, the controller also waits (up to ``weights_timeout``) for 
 reference of each sample and uses it, so a change takes effect at exactly the sample the
 profile says, whatever the scheduling, and a lockstep run is repeatable. It waits from the
 first sample if reference_stamped has a publisher then, else from the first stamped reference
-it receives. Without a reference_generator nothing changes: the controller never waits for a
-reference nobody stamps.
+it receives. If one does not come in time (the generator was stopped), it says so, counts a
+stale reference and stops waiting until the next one arrives, so the run goes on. Without a
+reference_generator nothing changes: the controller never waits for a reference nobody
+stamps.
 
 Safety: the command is always within [voltage_min, voltage_max]. A reference that is not
 finite or lies outside [reference_min, reference_max] is refused with a warning and the last
@@ -185,7 +187,15 @@ class ControllerNode(ParameterizedNode):
     def _take_reference(self, stamp: float) -> None:
         """Put in force the stamped references up to sample time ``stamp``."""
         if self._timed_latest <= stamp - 0.5 * self._dt:
+            # Not in time (the generator stopped, or is far behind): stop waiting, so that a
+            # lockstep run goes on at full speed with the last reference; the next stamped
+            # reference re-arms the wait.
             self.stale_references += 1
+            self._timed = False
+            self.get_logger().warning(
+                f'no stamped reference for t = {stamp:.3f} s within weights_timeout: keeping '
+                f'{self.reference:g} m and no longer waiting for reference_stamped until it '
+                'returns')
         limit = stamp + 0.5 * self._dt
         tail = self._timed_tail
         while tail != self._timed_head and self._timed_stamps[tail] < limit:
