@@ -53,17 +53,22 @@ def probe(domain_id):
         rclpy.shutdown(context=context)
 
 
-def diagnostic_values(bag, node_name, key):
-    """Return the values of one key in a node's /diagnostics messages recorded in a bag."""
+def diagnostic_statuses(bag, node_name):
+    """Return a node's DiagnosticStatus messages recorded in a bag, in order."""
     from rosbags.highlevel import AnyReader
-    values = []
+    statuses = []
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic == '/diagnostics']
         for connection, _, raw in reader.messages(connections=connections):
-            for status in reader.deserialize(raw, connection.msgtype).status:
-                if status.name.endswith(node_name):
-                    values += [kv.value for kv in status.values if kv.key == key]
-    return values
+            statuses += [status for status in reader.deserialize(raw, connection.msgtype).status
+                         if status.name.endswith(node_name)]
+    return statuses
+
+
+def diagnostic_values(bag, node_name, key):
+    """Return the values of one key in a node's /diagnostics messages recorded in a bag."""
+    return [kv.value for status in diagnostic_statuses(bag, node_name)
+            for kv in status.values if kv.key == key]
 
 
 def lockstep_run(graph, names, plant_params, listeners, wall_limit):
@@ -102,6 +107,9 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
                   '/diagnostics'):
         assert signals.topics.get(topic, 0) > 0, topic
     assert signals.topics['/joint_states'] == 30_001  # every sample, none lost
+    # rig A without a generator: the optional default topics are absent, and that is no warning
+    recorder = diagnostic_statuses(bag, 'recorder')
+    assert recorder and recorder[-1].level == 0, recorder[-1].message  # OK (an int in rosbags)
     assert np.all((signals.applied >= 0.0) & (signals.applied <= 3.0))
     final = float(np.mean(signals.output[signals.time > 29.0]))
     print(f'rig A over ROS: {final * 1e3:.4f} mm after 30 s for a 2 mm reference')

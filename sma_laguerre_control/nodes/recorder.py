@@ -29,6 +29,8 @@ from .common import (
 
 DEFAULT_TOPICS = ['reference', 'reference_stamped', 'joint_states', 'voltage_command',
                   'laguerre_weights', 'voltage_left', 'voltage_right', '/diagnostics']
+OPTIONAL_TOPICS = frozenset({'reference_stamped', 'voltage_left', 'voltage_right'})
+"""Default topics that only some graphs have (lockstep; rig B): their absence is no warning."""
 PARAMS = (
     Param('topics', DEFAULT_TOPICS, 'topics to record (relative names: in the namespace)',
           read_only=True),
@@ -77,6 +79,7 @@ class RecorderNode(ParameterizedNode):
         self._writer.open()
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._wanted = {self.resolve_topic_name(t): t for t in v['topics']}
+        self._optional = OPTIONAL_TOPICS if list(v['topics']) == DEFAULT_TOPICS else frozenset()
         self._connections: dict[str, Any] = {}
         self._raw_subscriptions: list[Any] = []
         self.counts: dict[str, int] = {}
@@ -150,7 +153,8 @@ class RecorderNode(ParameterizedNode):
         values['bag'] = str(self.path)
         if missing:
             values['not seen yet'] = ', '.join(missing)
-            return WARN, f'recording; not seen yet: {", ".join(missing)}', values
+            if any(topic not in self._optional for topic in missing):
+                return WARN, f'recording; not seen yet: {", ".join(missing)}', values
         return OK, 'recording', values
 
 
