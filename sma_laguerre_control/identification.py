@@ -95,6 +95,11 @@ class _RecursiveLeastSquares:
         return self._n
 
     @property
+    def forgot(self) -> bool:
+        """Return whether the last update applied forgetting (exponential: always)."""
+        return True
+
+    @property
     def weights(self) -> FloatArray:
         """Return the current weights C(t) (read-only view)."""
         return self._views[0]
@@ -113,6 +118,21 @@ class _RecursiveLeastSquares:
     def prediction_error(self) -> float:
         """Return the a-priori identification error y(t) - l(t)^T C(t-1) of the last update."""
         return self._error
+
+    def update_or_reset(self, regressor: FloatArray, y: float) -> FloatingPointError | None:
+        """
+        Update as ``update``; if P or the weights overflowed, reset() and return the error.
+
+        The policy the loop and the identifier node share: an overflow (exponential forgetting
+        only) starts the identification afresh instead of stopping it. ValueError (a refused
+        sample) still propagates. Returns None after a normal update.
+        """
+        try:
+            self.update(regressor, y)
+        except FloatingPointError as error:
+            self.reset()
+            return error
+        return None
 
     def reset(self) -> None:
         """Return to the initial weights and P(0) = p0 I."""

@@ -138,18 +138,9 @@ class ClosedLoop:
     def step(self, measurement: float, reference: float) -> float:
         """Run one sample: drive the filter with the last command, identify, compute u_k."""
         state = self.filter.advance(self.model_input.to_model(self.command))
-        if self.settings.identify:
-            try:
-                weights = self.identifier.update(state, measurement)
-            except FloatingPointError:
-                # Exponential forgetting wound P up until it overflowed: start identifying
-                # afresh, as the identifier node does, and count it.
-                self.identifier.reset()
-                self.identifier_resets += 1
-                weights = self.identifier.weights
-        else:
-            weights = self.identifier.weights
-        self.command = self.law.compute(reference, measurement, state, weights)
+        if self.settings.identify and self.identifier.update_or_reset(state, measurement):
+            self.identifier_resets += 1  # P overflowed (exponential forgetting): afresh
+        self.command = self.law.compute(reference, measurement, state, self.identifier.weights)
         return self.command
 
     def run(self, plant: Plant, reference: ArrayLike) -> LoopResult:

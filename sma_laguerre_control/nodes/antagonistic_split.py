@@ -26,7 +26,8 @@ class AntagonisticSplitNode(ParameterizedNode):
 
     def __init__(self) -> None:
         super().__init__('antagonistic_split', PARAMS)
-        self.on_change['voltage_max'] = lambda value: None
+        self._limit = self.values['voltage_max']
+        self.on_change['voltage_max'] = lambda value: setattr(self, '_limit', value)
         self._left = Float64()
         self._right = Float64()
         self._left_publisher = self.create_publisher(Float64, 'voltage_left', SAMPLE_QOS)
@@ -37,9 +38,8 @@ class AntagonisticSplitNode(ParameterizedNode):
         Diagnostics(self, self._report)
 
     def _on_command(self, message: Float64) -> None:
-        u = message.data
-        limit = self.values['voltage_max']
-        left, right = split_by_sign(u)
+        limit = self._limit
+        left, right = split_by_sign(message.data)
         if left > limit or right > limit:
             self.clipped += 1
             left, right = min(left, limit), min(right, limit)
@@ -53,8 +53,7 @@ class AntagonisticSplitNode(ParameterizedNode):
         values = {'commands': self.commands, 'clipped': self.clipped,
                   'voltage left V': self._left.data, 'voltage right V': self._right.data}
         if self.clipped:
-            limit = self.values['voltage_max']
-            return WARN, f'{self.clipped} commands above {limit:g} V clipped', values
+            return WARN, f'{self.clipped} commands above {self._limit:g} V clipped', values
         return OK, 'splitting', values
 
 

@@ -64,8 +64,10 @@ PARAMS = SHARED + (
 )
 TIMED_RING = 64
 """Stamped references held ahead of the sample they are for (lockstep keeps this under 3)."""
-COUNTED = (LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
-           LawStatus.SIGN_VIOLATED, LawStatus.INVALID)
+COUNTED = tuple(int(flags) for flags in (
+    LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
+    LawStatus.SIGN_VIOLATED, LawStatus.INVALID))
+"""Status masks counted per sample, as ints: IntFlag arithmetic costs 10x more at 1 kHz."""
 
 
 class ControllerNode(ParameterizedNode):
@@ -86,15 +88,17 @@ class ControllerNode(ParameterizedNode):
                                      gain_sign=math.copysign(1.0, v['gain_sign']))
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
-        if not v['reference_min'] < v['reference_max']:
-            raise ConfigurationError('reference_min must be below reference_max')
+        try:
+            self._set_band(v['reference_min'], v['reference_max'])
+        except ValueError as error:
+            raise ConfigurationError(str(error)) from None
         self.on_change.update({
             'prediction_horizon': lambda value: setattr(self.law, 'horizon', value),
             'control_weight': lambda value: setattr(self.law, 'r', value),
             'voltage_min': lambda value: self.law.set_limits(value, self.law.u_max),
             'voltage_max': lambda value: self.law.set_limits(self.law.u_min, value),
-            'reference_min': lambda value: self._check_band(value, self.values['reference_max']),
-            'reference_max': lambda value: self._check_band(self.values['reference_min'], value),
+            'reference_min': lambda value: self._set_band(value, self._reference_max),
+            'reference_max': lambda value: self._set_band(self._reference_min, value),
             'measurement_timeout': lambda value: None,
             'weights_timeout': lambda value: None,
         })
@@ -140,14 +144,14 @@ class ControllerNode(ParameterizedNode):
         wall_timer(self, 0.05, self._watchdog)
         Diagnostics(self, self._report)
 
-    @staticmethod
-    def _check_band(low: float, high: float) -> None:
+    def _set_band(self, low: float, high: float) -> None:
         if not low < high:
             raise ValueError('reference_min must be below reference_max')
+        self._reference_min, self._reference_max = low, high
 
     # Inputs -------------------------------------------------------------------------------
     def _valid_reference(self, value: float) -> bool:
-        low, high = self.values['reference_min'], self.values['reference_max']
+        low, high = self._reference_min, self._reference_max
         if low <= value <= high:  # NaN fails too
             return True
         self.refused_references += 1
@@ -250,7 +254,7 @@ class ControllerNode(ParameterizedNode):
         self._publisher.publish(self._command)
         self._answered = stamp
         self.samples += 1
-        status = self.law.status
+        status = int(self.law.status)
         for i, flags in enumerate(COUNTED):
             if status & flags:
                 self._counts[i] += 1

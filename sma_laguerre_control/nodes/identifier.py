@@ -87,21 +87,20 @@ class IdentifierNode(ParameterizedNode):
         self._last_stamp = stamp
         state = self.filter.advance(self.model_input.to_model(message.effort[0]))
         try:
-            weights = self.rls.update(state, message.position[0])
+            overflow = self.rls.update_or_reset(state, message.position[0])
         except ValueError as error:
             self.refused += 1
             self._last_error = str(error)
-            weights = self.rls.weights
-        except FloatingPointError as error:
-            self.resets += 1
-            self._last_error = str(error)
-            self.rls.reset()
-            weights = self.rls.weights
+        else:
+            if overflow is not None:
+                self.resets += 1
+                self._last_error = str(overflow)
+        weights = self.rls.weights
         self.samples += 1
         error = self.rls.prediction_error
         self._error_sq += error * error
         self._error_count += 1
-        if getattr(self.rls, 'forgot', True):
+        if self.rls.forgot:
             self.forgetting_samples += 1
         data = self._message.data
         data[0] = stamp

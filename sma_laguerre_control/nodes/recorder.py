@@ -125,12 +125,13 @@ class RecorderNode(ParameterizedNode):
             self._connections[topic] = connection
             self.counts[topic] = 0
             self._raw_subscriptions.append(self.create_subscription(
-                cls, topic, lambda data, topic=topic: self._write(topic, data), qos, raw=True))
+                cls, topic, lambda data, topic=topic, connection=connection:
+                self._write(topic, connection, data), qos, raw=True))
 
-    def _write(self, topic: str, data: bytes) -> None:
+    def _write(self, topic: str, connection: Any, data: bytes) -> None:
         if self._closed:
             return
-        self._writer.write(self._connections[topic], self.get_clock().now().nanoseconds, data)
+        self._writer.write(connection, self.get_clock().now().nanoseconds, data)
         self.counts[topic] += 1
 
     def close(self) -> None:
