@@ -21,11 +21,18 @@ def signals(seconds=8.0):
     return t, reference, y
 
 
+def joint_state(ns, value, name='wire'):
+    """Return a JointState stamped ns with position [value], as the nodes publish it."""
+    types = TYPESTORE.types
+    sec, nanosec = divmod(ns, 1_000_000_000)
+    stamp = types['builtin_interfaces/msg/Time'](sec=sec, nanosec=nanosec)
+    return types['sensor_msgs/msg/JointState'](
+        header=types['std_msgs/msg/Header'](stamp=stamp, frame_id=''), name=[name],
+        position=np.array([value]), velocity=np.array([0.0]), effort=np.array([1.0]))
+
+
 def messages():
     """Yield (topic, type, time ns, message) of the known run, as the nodes publish them."""
-    JointState = TYPESTORE.types['sensor_msgs/msg/JointState']
-    Header = TYPESTORE.types['std_msgs/msg/Header']
-    Time = TYPESTORE.types['builtin_interfaces/msg/Time']
     Float64 = TYPESTORE.types['std_msgs/msg/Float64']
     t, reference, y = signals()
     yield '/reference', 'std_msgs/msg/Float64', 0, Float64(data=float(reference[0]))
@@ -33,10 +40,7 @@ def messages():
         ns = int(round(t[k] * 1e9))
         if k and reference[k] != reference[k - 1]:
             yield '/reference', 'std_msgs/msg/Float64', ns, Float64(data=float(reference[k]))
-        stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        yield '/joint_states', 'sensor_msgs/msg/JointState', ns, JointState(
-            header=Header(stamp=stamp, frame_id=''), name=['wire'],
-            position=np.array([y[k]]), velocity=np.array([0.0]), effort=np.array([1.0]))
+        yield '/joint_states', 'sensor_msgs/msg/JointState', ns, joint_state(ns, y[k])
 
 
 def write_rosbags(path, storage):
@@ -126,20 +130,10 @@ def test_truncated_and_missing_bags_give_a_clear_error(tmp_path, capsys):
 
 def test_reference_stamped_names_the_sample_a_late_float64_does_not(tmp_path):
     """With reference_stamped in the bag, the reference per sample does not depend on receipt."""
-    JointState = TYPESTORE.types['sensor_msgs/msg/JointState']
-    Header = TYPESTORE.types['std_msgs/msg/Header']
-    Time = TYPESTORE.types['builtin_interfaces/msg/Time']
     Float64 = TYPESTORE.types['std_msgs/msg/Float64']
     t, reference, y = signals(2.0)
     reference = np.where(t < 1.0, 2e-3, 1e-3)
     late = int(round(2.5 * DT * 1e9))  # the Float64 change is received 2.5 samples late
-
-    def state(ns, value, name):
-        stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-        return JointState(header=Header(stamp=stamp, frame_id=''), name=[name],
-                          position=np.array([value]), velocity=np.array([0.0]),
-                          effort=np.array([1.0]))
-
     for stamped in (False, True):
         path = tmp_path / f'bag{stamped}'
         with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
@@ -158,10 +152,11 @@ def test_reference_stamped_names_the_sample_a_late_float64_does_not(tmp_path):
                 ns = int(round(t[k] * 1e9))
                 if stamped and k + 1 < t.size:  # sent on sample k, for sample k + 1
                     write('/reference_stamped', ns,
-                          state(ns + int(round(DT * 1e9)), float(reference[k + 1]), 'reference'))
+                          joint_state(ns + int(round(DT * 1e9)), float(reference[k + 1]),
+                                      'reference'))
                 if k == 1000:
                     write('/reference', ns + late, Float64(data=1e-3))
-                write('/joint_states', ns, state(ns, float(y[k]), 'wire'))
+                write('/joint_states', ns, joint_state(ns, float(y[k])))
         bag = analysis.read_bag(path)
         first_low = int(np.flatnonzero(bag.reference == 1e-3)[0])
         assert first_low == (1000 if stamped else 1003), stamped
