@@ -24,7 +24,36 @@ lifts the load, so positive), and the magnitude should be the plant's: the model
 is then ``c0 sqrt(1 - a^2) / (1 - a)``, about 4.4 mm/V at a = 0.9, the order of a 200 um wire's
 stroke per volt (4.2 mm over 0..3 V). With P(0) = 1e5 I the first excited samples overwrite it
 within milliseconds, so it only matters for the first commands, which it keeps finite and of
-the right sign. Pass ``c0`` to choose otherwise.
+the right sign. Pass ``c0`` to choose otherwise, or ``static_gain_weights`` for a prior of a
+given static gain whatever the pole (the robust profile's choice, see ``loop``).
+
+Projection (not in the paper; the robust profile uses it): ``constrain(normals, floors)`` keeps
+``normals[i] . C >= floors[i]`` after every update, for one or two half-spaces. With
+``normal = gain_sign * S B`` (``control``) this is the law's gain Phi on the plant's side of a
+floor, so condition 45 can no longer be lost by the estimate; ``loop.sign_constraint`` adds the
+model's static gain. An estimate that leaves a half-space is moved onto its boundary along
+``P normal``::
+
+    C <- C + P n (floor - n . C) / (n^T P n)
+
+which is the orthogonal projection in the metric ``R = P^-1`` of the least-squares cost: of
+all estimates on the boundary, it is the one whose cost ``(C - C_ls)^T R (C - C_ls)`` exceeds
+the unconstrained one's least, so the combinations of weights the data determine well (large R)
+move least (Goodwin & Sin, 1984, ch. 3; Ioannou & Sun, "Robust Adaptive Control", 1996,
+section 4.10). With two half-spaces the same metric gives the nearest point of their
+intersection (one or both active, by the KKT conditions; tested against every active set).
+P is left as it is. A Euclidean projection (along n) moves the well-determined combinations as
+much as the others; measured, it failed at long horizons where this one held
+(shared/reference/robustness-study.md).
+
+Leakage (not in the paper; the robust profile uses 1e-3): ``leakage = sigma`` pulls the weights
+towards c0 by the share sigma after each update (sigma-modification, Ioannou & Sun, section
+8.4). Where the data carry information, the update outweighs it; where they carry none (a
+regressor that vanishes while the output does not, as on rig B held near its rest position),
+the weights return to the prior within about 1 / sigma updates instead of drifting. The price:
+a prior far from the plant biases the model (docs/results.md, "Levers"). The order in each
+update: eqs. 11-14, then the leak, then the projection, so that the weights in force always
+satisfy the constraints.
 """
 
 from __future__ import annotations
@@ -48,6 +77,26 @@ def _initial_weights(n: int, c0: ArrayLike | None) -> FloatArray:
     weights = np.array(c0, dtype=float).reshape(-1)
     if weights.shape != (n,) or not np.all(np.isfinite(weights)):
         raise ValueError(f'c0 must be {n} finite numbers, got {c0!r}')
+    return weights
+
+
+def static_gain_weights(gain: float, a: float, n: int) -> FloatArray:
+    """
+    Return initial weights whose Laguerre model has the static gain ``gain`` at pole a.
+
+    ``c0 = [gain (1 - a) / sqrt(1 - a^2), 0, ..., 0]``: the static gain of the model is
+    ``C^T (I - A)^-1 B``, and the first Laguerre filter's is ``sqrt(1 - a^2) / (1 - a)``. A raw
+    ``c0[0]`` instead means a prior gain that depends on a: 1e-3 is 4.4 mm/V at a = 0.9, but
+    63 mm/V at a = 0.9995.
+    """
+    if not math.isfinite(gain) or gain == 0.0:
+        raise ValueError(f'static gain prior must be finite and nonzero, got {gain!r}')
+    if not math.isfinite(a) or not -1.0 < a < 1.0:
+        raise ValueError(f'Laguerre pole a must lie in (-1, 1), got {a!r}')
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f'model order n must be an integer >= 1, got {n!r}')
+    weights = np.zeros(int(n))
+    weights[0] = gain * (1.0 - a) / math.sqrt(1.0 - a * a)
     return weights
 
 
@@ -77,6 +126,130 @@ class _RecursiveLeastSquares:
         self._outer = np.zeros((self._n, self._n))
         self._error = 0.0
         self._views = (_readonly(self._weights), _readonly(self._p), _readonly(self._r))
+        self._normals: FloatArray | None = None
+        self._floors = np.zeros(0)
+        self._pn = np.zeros((2, self._n))
+        self._trial = np.zeros(self._n)
+        self._values = np.zeros(2)
+        self.projections = 0
+        """Updates whose estimate the constraints moved (see ``constrain``), since creation."""
+        self.projected = False
+        """Whether the last update was projected."""
+        self._leakage = 0.0
+
+    def constrain(self, normals: ArrayLike | None, floors: ArrayLike = 0.0) -> None:
+        """
+        Keep ``normals[i] . C >= floors[i]`` after every update (None: no constraint).
+
+        One or two constraints (``normals`` of shape (n,) or (k, n), k <= 2). The estimate is
+        projected onto their intersection in the metric of R = P^-1 (module docstring). The
+        constraints apply from the next update on; if the current weights violate them, they
+        are projected now, so that the weights in force always satisfy them.
+        """
+        if normals is None:
+            self._normals = None
+            self._floors = np.zeros(0)
+            return
+        matrix = np.array(normals, dtype=float)
+        matrix = matrix.reshape(1, -1) if matrix.ndim == 1 else matrix
+        bounds = np.array(floors, dtype=float).reshape(-1)
+        k = matrix.shape[0]
+        if (matrix.ndim != 2 or matrix.shape[1] != self._n or not 1 <= k <= 2
+                or not np.all(np.isfinite(matrix)) or not np.all(matrix.any(axis=1))):
+            raise ValueError(f'constraint normals must be 1 or 2 rows of {self._n} finite '
+                             f'numbers, none all zero, got {normals!r}')
+        if bounds.shape != (k,) or not np.all(np.isfinite(bounds)):
+            raise ValueError(f'constraint floors must be {k} finite numbers, got {floors!r}')
+        if k == 2 and abs(float(np.dot(matrix[0], matrix[1]))) >= (
+                (1.0 - 1e-12) * float(np.linalg.norm(matrix[0]) * np.linalg.norm(matrix[1]))):
+            raise ValueError('the two constraint normals must not be parallel')
+        self._normals = matrix
+        self._floors = bounds
+        self._project()
+
+    @property
+    def constraint(self) -> tuple[FloatArray, FloatArray] | None:
+        """Return (normals, floors) of the constraints in force, or None."""
+        if self._normals is None:
+            return None
+        return _readonly(self._normals), _readonly(self._floors)
+
+    @property
+    def leakage(self) -> float:
+        """Return sigma in [0, 1): each update pulls the weights towards c0 by this share."""
+        return self._leakage
+
+    @leakage.setter
+    def leakage(self, value: float) -> None:
+        if not math.isfinite(value) or not 0.0 <= value < 1.0:
+            raise ValueError(f'leakage must lie in [0, 1), got {value!r}')
+        self._leakage = float(value)
+
+    @property
+    def initial_weights(self) -> FloatArray:
+        """Return c0, the weights reset() returns to (read-only)."""
+        return _readonly(self._c0)
+
+    def _after_update(self) -> None:
+        """Leak the weights towards c0 (if asked), then project them onto the constraints."""
+        if self._leakage:
+            np.subtract(self._c0, self._weights, out=self._trial)
+            self._trial *= self._leakage
+            self._weights += self._trial
+        self._project()
+
+    def _project(self) -> None:
+        """Move the weights onto the constraints' intersection in the metric of P^-1."""
+        normals = self._normals
+        self.projected = False
+        if normals is None:
+            return
+        floors = self._floors
+        weights = self._weights
+        if normals.shape[0] == 1:
+            normal = normals[0]
+            gap = floors[0] - float(normal @ weights)
+            if gap <= 0.0:
+                return
+            pn = self._pn[0]
+            np.matmul(self._p, normal, out=pn)
+            pn *= gap / float(normal @ pn)
+            weights += pn
+            self.projected = True
+            self.projections += 1
+            return
+        values = self._values
+        np.matmul(normals, weights, out=values)
+        gaps = (floors[0] - float(values[0]), floors[1] - float(values[1]))
+        if gaps[0] <= 0.0 and gaps[1] <= 0.0:
+            return
+        first, second = normals
+        np.matmul(normals, self._p, out=self._pn)  # rows: P n_i (P is symmetric)
+        p_first, p_second = self._pn
+        g11, g12 = float(first @ p_first), float(first @ p_second)
+        g22 = float(second @ p_second)
+        # One active constraint, if its projection satisfies the other (KKT: it is optimal).
+        for i, (gap, p_row, normal_other, gap_other) in enumerate((
+                (gaps[0], p_first, second, gaps[1]), (gaps[1], p_second, first, gaps[0]))):
+            if gap <= 0.0:
+                continue
+            scale = gap / (g11 if i == 0 else g22)
+            if float(normal_other @ p_row) * scale >= gap_other:
+                np.multiply(p_row, scale, out=self._trial)
+                weights += self._trial
+                self.projected = True
+                self.projections += 1
+                return
+        # Both active: C += [P n1, P n2] G^-1 gaps, G the 2 x 2 Gram matrix in the P metric.
+        det = g11 * g22 - g12 * g12
+        lam1 = (g22 * gaps[0] - g12 * gaps[1]) / det
+        lam2 = (g11 * gaps[1] - g12 * gaps[0]) / det
+        np.multiply(p_first, lam1, out=self._trial)
+        weights += self._trial
+        np.multiply(p_second, lam2, out=self._trial)
+        weights += self._trial
+        self.projected = True
+        self.projections += 1
 
     @property
     def forgetting(self) -> float:
@@ -142,6 +315,7 @@ class _RecursiveLeastSquares:
         self._r.fill(0.0)
         np.fill_diagonal(self._r, 1.0 / self._p0)
         self._error = 0.0
+        self._project()
 
     def _a_priori_error(self, regressor: FloatArray, y: float) -> float:
         if regressor.shape != (self._n,):
@@ -250,6 +424,7 @@ class DirectionalForgettingRLS(_RecursiveLeastSquares):
         self._r += self._outer
         # Eqs. 11-12.
         self._rank_one_update(regressor, error, 1.0)
+        self._after_update()
         return self._views[0]
 
 
@@ -292,4 +467,5 @@ class ExponentialForgettingRLS(_RecursiveLeastSquares):
         # P(t) = (P - P l l^T P / (lambda + l^T P l)) / lambda
         self._rank_one_update(regressor, error, lam)
         self._p /= lam
+        self._after_update()
         return self._views[0]

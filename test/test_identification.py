@@ -210,3 +210,125 @@ def test_bad_arguments_are_refused_with_their_name():
     assert rls.forgetting == 0.9
     with pytest.raises(ValueError):
         rls.forgetting = 1.5
+
+
+# The projection (robust profile) ---------------------------------------------------------------
+
+def constrained_least_squares(estimate, p, normals, floors):
+    """
+    Solve min (c - estimate)^T P^-1 (c - estimate) s.t. normals c >= floors, the reference.
+
+    By trying every active set (a handful of half-spaces) and keeping the cheapest feasible
+    point.
+    """
+    r = np.linalg.inv(p)
+    best, best_cost = None, math.inf
+    k = len(floors)
+    for mask in range(1 << k):
+        active = [i for i in range(k) if mask >> i & 1]
+        c = estimate.copy()
+        if active:
+            n = normals[active]
+            gram = n @ p @ n.T
+            c = estimate + p @ n.T @ np.linalg.solve(gram, floors[active] - n @ estimate)
+        if np.all(normals @ c >= floors - 1e-12):
+            cost = (c - estimate) @ r @ (c - estimate)
+            if cost < best_cost:
+                best, best_cost = c, cost
+    return best
+
+
+@pytest.mark.parametrize('rows', [1, 2])
+def test_projection_is_the_least_squares_estimate_in_the_metric_of_p(rows):
+    """Each projected update equals the constrained least-squares point in the R = P^-1 metric."""
+    regressors, outputs, _true = excitation(3000, seed=7, n=4)
+    rng = np.random.default_rng(11)
+    normals = rng.normal(size=(rows, 4))
+    # floors that the free estimate keeps violating, so that the projection works
+    free = DirectionalForgettingRLS(4, c0=[1e-4, 0, 0, 0])
+    values = np.array([normals @ free.update(reg, y) for reg, y in zip(regressors, outputs)])
+    floors = np.quantile(values, 0.7, axis=0)
+    rls = DirectionalForgettingRLS(4, c0=[1e-4, 0, 0, 0])
+    rls.constrain(normals, floors)
+    at_start = rls.projections  # the initial weights may be projected at once
+    checked = 0
+    for reg, y in zip(regressors, outputs):
+        before = rls.weights.copy()
+        # the unconstrained step from the same state, for the reference
+        probe = DirectionalForgettingRLS(4, c0=before, p0=1.0)
+        probe._p[:] = rls.P
+        probe._r[:] = rls.R
+        free_step = probe.update(reg, y).copy()
+        after = rls.update(reg, y).copy()
+        np.testing.assert_allclose(rls.P, probe.P, rtol=1e-12, atol=0)  # P is left as it is
+        assert np.all(normals @ after >= floors - 1e-12 * np.abs(floors).max())
+        if rls.projected:
+            expected = constrained_least_squares(free_step, rls.P, normals, floors)
+            np.testing.assert_allclose(after, expected, rtol=1e-9, atol=1e-15)
+            checked += 1
+        else:
+            np.testing.assert_array_equal(after, free_step)
+    assert checked > 100 and rls.projections - at_start == checked
+
+
+def test_projection_holds_in_exponential_forgetting_too_and_counts():
+    regressors, outputs, true = excitation(2000, seed=5, n=3)
+    normal = np.array([1.0, 0.5, 0.25])
+    floor = float(normal @ true) + 1e-4  # above the truth: the estimate must sit on the floor
+    rls = ExponentialForgettingRLS(3, c0=[1e-3, 0, 0])
+    rls.constrain(normal, floor)
+    for reg, y in zip(regressors, outputs):
+        rls.update(reg, y)
+        assert normal @ rls.weights >= floor - 1e-12 * abs(floor)
+    assert rls.projections > 1000
+    rls.constrain(None)
+    rls.update(regressors[0], outputs[0])
+    assert not rls.projected
+
+
+def test_weights_that_violate_a_new_constraint_are_projected_at_once():
+    rls = DirectionalForgettingRLS(2, c0=[1e-3, 0.0])
+    rls.constrain([[1.0, 0.0], [0.0, 1.0]], [2e-3, 1e-3])
+    np.testing.assert_allclose(rls.weights, [2e-3, 1e-3])  # P = p0 I: the Euclidean corner
+    rls.reset()
+    np.testing.assert_allclose(rls.weights, [2e-3, 1e-3])  # and after a reset
+
+
+def test_constraint_and_leakage_refusals():
+    rls = DirectionalForgettingRLS(3)
+    for normals, floors, match in (([1.0, 2.0], 0.0, 'normals'), ([0.0, 0.0, 0.0], 0.0, 'normals'),
+                                   ([[1, 0, 0], [2, 0, 0]], [0, 0], 'parallel'),
+                                   ([1.0, 0.0, 0.0], [0.0, 1.0], 'floors'),
+                                   ([1.0, 0.0, 0.0], math.nan, 'floors'),
+                                   (np.ones((3, 3)), np.zeros(3), 'normals')):
+        with pytest.raises(ValueError, match=match):
+            rls.constrain(normals, floors)
+    for bad in (-0.1, 1.0, math.nan):
+        with pytest.raises(ValueError, match='leakage'):
+            rls.leakage = bad
+
+
+def test_leakage_pulls_unexcited_weights_back_to_c0():
+    c0 = np.array([1e-3, 0.0])
+    rls = DirectionalForgettingRLS(2, c0=c0)
+    regressors, outputs, _ = excitation(200, seed=2, n=2)
+    for reg, y in zip(regressors, outputs):
+        rls.update(reg, y)
+    start = rls.weights - c0
+    rls.leakage = 0.01
+    for _ in range(100):
+        rls.update(np.zeros(2), 0.0)  # no information: only the leak acts
+    np.testing.assert_allclose(rls.weights - c0, start * 0.99 ** 100, rtol=1e-9)
+
+
+def test_static_gain_weights_give_that_static_gain_whatever_the_pole():
+    from sma_laguerre_control.identification import static_gain_weights
+    from sma_laguerre_control.laguerre import laguerre_matrices
+    for a in (0.5, 0.9, 0.998):
+        for n in (1, 2, 5):
+            c = static_gain_weights(1.4e-3, a, n)
+            a_matrix, b_vector = laguerre_matrices(a, n)
+            gain = c @ np.linalg.solve(np.eye(n) - a_matrix, b_vector)
+            assert gain == pytest.approx(1.4e-3, rel=1e-12)
+    with pytest.raises(ValueError, match='static gain'):
+        static_gain_weights(0.0, 0.9, 2)

@@ -1,0 +1,139 @@
+"""
+The model period: the Laguerre network, the identifier and the law may run slower than the sampler.
+
+The paper runs everything at the 1 kHz sample rate, with a = 0.9: a basis that spans about
+10 ms, against a wire whose thermal time constant is seconds (docs/results.md). The robust
+profile instead runs the Laguerre model at a *model period* of several samples, with its pole
+chosen from the plant's time constant. The sample rate (measurement, command, safety) stays
+1 kHz.
+
+Decisions (tested in test_model_rate.py):
+
+- **Which samples are model ticks** is decided from the sample time, not by counting samples:
+  sample k is a tick when ``floor(t_k / T_model)`` differs from the previous sample's, and the
+  first sample is one. Times are integer nanoseconds, so that no rounding decides a tick. In
+  lockstep the sample times are ``k T`` and the ticks fall every ``T_model / T`` samples from
+  sample 0; in realtime two nodes that see the same stamps tick on the same samples even if one
+  of them missed a sample.
+- **The filter is driven by the mean model input over the period** that ends at the tick: the
+  inputs actually applied over the samples since the previous tick (after saturation and any
+  clamping by the driver, as in the paper's anti-windup argument). With a period of one sample
+  this is the paper's ``l_k = A l_(k-1) + B m(u_(k-1))``, to the bit.
+- **The law acts at ticks only and the command is held in between**, as the robustness study
+  did; Hp counts model ticks. Acting every sample with the state of the last tick was measured
+  against it (docs/results.md, "Model period").
+"""
+
+from __future__ import annotations
+
+import math
+
+from .laguerre import FloatArray, LaguerreFilter
+from .model_input import ModelInput
+
+NANOSECONDS = 1_000_000_000
+
+
+def period_ns(seconds: float, what: str = 'period') -> int:
+    """Return a period in integer nanoseconds (refusing what is not a positive finite time)."""
+    if not math.isfinite(seconds) or seconds <= 0.0:
+        raise ValueError(f'{what} must be a finite time > 0 s, got {seconds!r}')
+    value = int(round(seconds * NANOSECONDS))
+    if value < 1:
+        raise ValueError(f'{what} must be at least 1 ns, got {seconds!r} s')
+    return value
+
+
+def samples_per_tick(sample_period: float, model_period: float | None) -> int:
+    """
+    Return how many samples one model period holds (1: every sample is a tick).
+
+    ``model_period`` None or 0 means the sample period. Refuses a model period shorter than the
+    sample period, or one that is not a whole number of sample periods (its ticks would fall
+    unevenly).
+    """
+    sample = period_ns(sample_period, 'sample period')
+    if model_period is None or model_period == 0.0:
+        return 1
+    model = period_ns(model_period, 'model period')
+    ratio, remainder = divmod(model, sample)
+    if ratio < 1 or remainder:
+        raise ValueError(
+            f'model period must be a whole number (>= 1) of sample periods of '
+            f'{sample_period:g} s, got {model_period!r} s')
+    return ratio
+
+
+class ModelState:
+    """
+    The Laguerre state at the model period, driven by the applied input.
+
+    ``observe(stamp_ns, applied)`` adds the voltage applied over the sample that ends at
+    ``stamp_ns`` (integer nanoseconds); at a model tick it advances the filter with the mean
+    model input of the period and returns True. The offline loop and both nodes that hold a
+    Laguerre state (identifier, controller) use this object, so they tick on the same samples.
+
+    Parameters
+    ----------
+    laguerre:
+        The Laguerre filter (its pole is the pole at the model period).
+    model_input:
+        What the model takes as input (voltage or signed squared voltage).
+    sample_period, model_period:
+        Seconds; ``model_period`` None or 0: every sample (the paper).
+
+    """
+
+    def __init__(self, laguerre: LaguerreFilter, model_input: ModelInput | str,
+                 sample_period: float, model_period: float | None = None,
+                 average_output: bool = False) -> None:
+        self.filter = laguerre
+        self.model_input = ModelInput.parse(model_input)
+        self.samples_per_tick = samples_per_tick(sample_period, model_period)
+        self._period = period_ns(sample_period) * self.samples_per_tick
+        self._last: int | None = None
+        self._sum = 0.0
+        self._count = 0
+        self._average_output = bool(average_output)
+        self._output_sum = 0.0
+        self.mean = 0.0
+        """The mean model input of the last model period (what drove the filter)."""
+        self.output = 0.0
+        """The measurement of the last tick: at the tick, or the mean over its period."""
+
+    @property
+    def state(self) -> FloatArray:
+        """Return the Laguerre state of the last tick (read-only view)."""
+        return self.filter.state
+
+    @property
+    def period(self) -> float:
+        """Return the model period, s."""
+        return self._period / NANOSECONDS
+
+    def observe(self, stamp_ns: int, applied: float, measurement: float = 0.0) -> bool:
+        """Add the input applied over the sample ending at stamp_ns; True at a model tick."""
+        self._sum += self.model_input.to_model(applied)
+        self._output_sum += measurement
+        self._count += 1
+        index = stamp_ns // self._period
+        if index == self._last:
+            return False
+        self._last = index
+        self.mean = self._sum / self._count
+        self.output = self._output_sum / self._count if self._average_output else measurement
+        self._sum = 0.0
+        self._output_sum = 0.0
+        self._count = 0
+        self.filter.advance(self.mean)
+        return True
+
+    def reset(self) -> None:
+        """Zero the state and forget the period under way."""
+        self.filter.reset()
+        self._last = None
+        self._sum = 0.0
+        self._output_sum = 0.0
+        self._count = 0
+        self.mean = 0.0
+        self.output = 0.0
