@@ -20,6 +20,7 @@ CONSOLE_SCRIPTS = [
     'characterize = sma_laguerre_control.characterize:main',
     'offline_loop = sma_laguerre_control.offline_loop:main',
     'sweep = sma_laguerre_control.sweep:main',
+    'tune = sma_laguerre_control.tune:main',
 ]
 
 

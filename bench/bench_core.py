@@ -14,7 +14,7 @@ from sma_laguerre_control.control import PredictiveLaw
 from sma_laguerre_control.identification import (
     DirectionalForgettingRLS, ExponentialForgettingRLS)
 from sma_laguerre_control.laguerre import LaguerreFilter
-from sma_laguerre_control.loop import ClosedLoop, LoopSettings
+from sma_laguerre_control.loop import ClosedLoop, LoopSettings, profile
 from sma_laguerre_control.plant import FirstOrderPlant
 
 CALLS = 20_000
@@ -47,14 +47,32 @@ def main() -> None:
             samples = iter(regressors * (CALLS * REPEATS // len(regressors) + 1))
             rows.setdefault(label, []).append(
                 per_call_us(lambda: rls.update(next(samples), 1e-3)))
+        # DF-RLS with the robust profile's leakage and two constraints that always bind
+        rls = DirectionalForgettingRLS(n)
+        rls.leakage = 1e-3
+        rls.constrain(np.vstack([np.ones(n), np.arange(1.0, n + 1.0)])[:min(n, 2)],
+                      [1.0, 2.0][:min(n, 2)])
+        samples = iter(regressors * (CALLS * REPEATS // len(regressors) + 1))
+        rows.setdefault('... with leakage and two binding constraints', []).append(
+            per_call_us(lambda: rls.update(next(samples), 1e-3)))
         law = PredictiveLaw(filt.A, filt.B, 3)
         weights = np.full(n, 1e-4)
         rows.setdefault('PredictiveLaw.compute', []).append(
             per_call_us(lambda: law.compute(2e-3, 1e-3, state, weights)))
-        loop = ClosedLoop(LoopSettings(order=n))
-        plant = FirstOrderPlant()
-        rows.setdefault('ClosedLoop.step (filter + DF-RLS + law)', []).append(
-            per_call_us(lambda: loop.step(plant.step(loop.command, 1e-3), 2e-3)))
+        # The whole controller per sample, against the test plant (its step, about 1 us, is
+        # subtracted), on a staircase reference so that the projection works now and then.
+        plant = FirstOrderPlant(gain=1.4e-3, time_constant=5.0, noise_std=2e-6, seed=1)
+        plant_us = per_call_us(lambda: plant.step(1.0, 1e-3))
+        for label, settings in (
+                ('ClosedLoop.step, paper (every sample)', profile('paper', order=n)),
+                ('ClosedLoop.step, robust (mean per sample)', LoopSettings(order=n)),
+                ('ClosedLoop.step, robust (a model tick)', LoopSettings(order=n,
+                                                                        model_period=None))):
+            loop = ClosedLoop(settings)
+            reference = iter(np.tile(np.repeat([1e-3, 3e-3], 3000),
+                                     CALLS * REPEATS // 6000 + 2).tolist())
+            rows.setdefault(label, []).append(per_call_us(
+                lambda: loop.step(plant.step(loop.command, 1e-3), next(reference))) - plant_us)
     for label, values in rows.items():
         print(f'{label:<44} {values[0]:8.2f} {values[1]:8.2f}')
 

@@ -133,6 +133,45 @@ def steps(time: np.ndarray, reference: np.ndarray, output: np.ndarray, band: flo
     return result
 
 
+@dataclass(frozen=True)
+class Chatter:
+    """How much the command chatters over a run (not criteria of the paper's; reported beside)."""
+
+    switches_per_second: float
+    """Switches between the two limits per second: consecutive samples at a limit that are
+    at different limits, with anything in between, count once."""
+    command_std: float
+    """Standard deviation of the command over the second half of each step, V, mean over the
+    steps."""
+    at_limit_share: float
+    """Share of the samples at either limit."""
+
+    def as_dict(self) -> dict:
+        """Return the JSON form."""
+        return asdict(self)
+
+
+def chatter(time: np.ndarray, reference: np.ndarray, command: np.ndarray, u_min: float,
+            u_max: float, tolerance: float = 1e-9) -> Chatter:
+    """Return the chatter figures of a run's command between the limits [u_min, u_max]."""
+    time = np.asarray(time, dtype=float)
+    command = np.asarray(command, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    if not time.shape == reference.shape == command.shape or time.size < 2:
+        raise ValueError('time, reference and command must be of equal length (2 or more)')
+    side = np.where(command <= u_min + tolerance, -1, np.where(command >= u_max - tolerance, 1, 0))
+    at_limit = side[side != 0]
+    switches = int(np.count_nonzero(np.diff(at_limit))) if at_limit.size > 1 else 0
+    duration = float(time[-1] - time[0]) or 1.0
+    changes = np.nonzero(np.abs(np.diff(reference)) > tolerance)[0] + 1
+    bounds = np.concatenate([[0], changes, [time.size]])
+    spread = [float(np.std(command[(a + b) // 2:b])) for a, b in zip(bounds[:-1], bounds[1:])
+              if b - a >= 2]
+    return Chatter(switches_per_second=switches / duration,
+                   command_std=float(np.mean(spread)) if spread else math.nan,
+                   at_limit_share=float(np.mean(side != 0)))
+
+
 def means(rows: list[Step]) -> Means:
     """Return MO, MST (over settled steps), MSSE and MOS."""
     settled = [r.settling_time_s for r in rows if r.settling_time_s is not None]

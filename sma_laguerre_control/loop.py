@@ -1,29 +1,38 @@
 """
-The offline closed loop: Laguerre filter, identifier and predictive law against a plant.
+The offline closed loop: Laguerre model, identifier and predictive law against a plant.
 
-No ROS. The nodes run the same three core objects and the same order of operations, split
-over processes; the experiments and tests run this loop. One sample k (period dt):
+No ROS. The nodes run the same core objects (``make_model``, ``make_identifier``,
+``make_law``) and the same order of operations, split over processes; the experiments and tests
+run this loop. One sample k (period dt, stamped k dt):
 
 1. ``y_k = plant.step(u_(k-1), dt)``: the plant applies the previous command over the last
    sample (zero-order hold) and is measured at the end of it.
-2. ``l_k = A l_(k-1) + B m(u_(k-1))``: the Laguerre state is driven by the applied input in
-   model units m (voltage or squared voltage, ``ModelInput``).
-3. ``C_k = identifier.update(l_k, y_k)``.
-4. ``u_k = law.compute(y_r,k, y_k, l_k, C_k)``, saturated.
+2. The model state takes the applied input in model units m (voltage or squared voltage,
+   ``ModelInput``). At a model tick (every sample in the paper profile, every model period in
+   the robust one, ``model_rate``) it advances ``l = A l + B mean(m)`` over the period, and
+3. ``C = identifier.update(l, y_k)`` (projected onto the plant's side of Phi if asked), and
+4. ``u_k = law.compute(y_r,k, y_k, l, C)``, saturated; between ticks ``u_k = u_(k-1)``.
+
+With the paper profile this is, to the bit, ``l_k = A l_(k-1) + B m(u_(k-1))``,
+``C_k = update(l_k, y_k)``, ``u_k = law(y_r, y_k, l_k, C_k)`` at every sample.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass, field, replace
+import math
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .control import PredictiveLaw, SATURATED, status_share
-from .identification import DirectionalForgettingRLS, ExponentialForgettingRLS
-from .laguerre import LaguerreFilter
+from .control import (
+    DEFAULT_PHI_MIN, horizon_matrices, PredictiveLaw, SATURATED, status_share)
+from .identification import (
+    DirectionalForgettingRLS, ExponentialForgettingRLS, static_gain_weights)
+from .laguerre import laguerre_matrices, LaguerreFilter
 from .model_input import ModelInput
+from .model_rate import ModelState, period_ns, samples_per_tick
 
 FloatArray = NDArray[np.float64]
 
@@ -40,14 +49,28 @@ class Plant(Protocol):
 
 @dataclass
 class LoopSettings:
-    """Controller settings; the defaults are the paper's Table 1 with Hp = 3, r = 0."""
+    """
+    Controller settings. The defaults are the robust profile; ``profile('paper')`` is Table 1.
 
-    pole: float = 0.9
-    """Laguerre pole a."""
+    Every field is a setting of the nodes too (README, "Parameters"). Exactly one of ``pole``
+    and ``pole_time_constant`` gives the Laguerre pole, and at most one of ``c0`` and
+    ``static_gain`` the initial weights. The rig-dependent defaults (``pole_time_constant``,
+    ``model_period``, ``static_gain``) are what ``tune`` recommends for rig A; ``tune`` gives
+    them for another rig.
+    """
+
+    pole: float | None = None
+    """Laguerre pole a at the model period (the paper: 0.9); None: from pole_time_constant."""
+    pole_time_constant: float | None = 5.0
+    """The pole as a time constant tau, s: a = exp(-T_model / tau); None: use ``pole``."""
     order: int = 5
     """Number of Laguerre filters N."""
+    model_period: float | None = 0.01
+    """Period of the Laguerre model, identifier and law, s (None: the sample period, the paper)."""
+    average_output: bool = True
+    """At a model tick, use the mean measurement over the model period (else the last one)."""
     horizon: int = 3
-    """Prediction horizon Hp, samples."""
+    """Prediction horizon Hp, in model periods."""
     control_weight: float = 0.0
     """r of eq. 21."""
     u_min: float = 0.0
@@ -63,22 +86,153 @@ class LoopSettings:
     p0: float = 1e5
     """P(0) = p0 I."""
     c0: ArrayLike | None = None
-    """Initial weights (None: the identifier's documented default)."""
+    """Initial weights (None: static_gain, else the identifier's documented default)."""
+    static_gain: float | None = 1.4e-3
+    """Prior static gain of the initial model, output per model input (m/V); None: c0."""
+    projection: str = 'covariance'
+    """'covariance': keep the model's gains on the plant's side (see sign_constraint); 'none'."""
+    projection_floor: float = 0.01
+    """The projection's floor on gain_sign * Phi, as a fraction of Phi of the initial weights."""
+    static_gain_floor: float | None = 0.1
+    """The projection's floor on gain_sign * the model's static gain, as a fraction of that of
+    the initial weights (None: no floor on the static gain)."""
+    leakage: float = 1e-3
+    """sigma: each identifier update pulls the weights towards the initial ones by this share."""
+    gain_sign: float = 1.0
+    """Expected sign of the plant gain (condition 45): +1, more voltage gives more output."""
     model_input: str = ModelInput.VOLTAGE.value
     """'voltage' or 'squared'."""
     identify: bool = True
     """False freezes the weights at c0 (a fixed, possibly wrong, model)."""
 
 
-def make_identifier(settings: LoopSettings) -> DirectionalForgettingRLS | ExponentialForgettingRLS:
-    """Return the identifier that ``settings`` names."""
+PROFILES: dict[str, dict[str, Any]] = {
+    'paper': {'pole': 0.9, 'pole_time_constant': None, 'model_period': None,
+              'average_output': False, 'static_gain': None, 'projection': 'none',
+              'leakage': 0.0},
+    'robust': {},
+}
+"""
+The two profiles, as changes to the ``LoopSettings`` defaults (which are the robust profile).
+
+``paper``: the article literally (Table 1: a = 0.9 at the 1 kHz sample rate, c0 = 1e-3 in its
+first weight, no projection, no leakage). ``robust``: the Laguerre model at a 10 ms period
+(measurements averaged over it) with its pole from the plant's time constant, initial weights
+of the plant's static gain, a little leakage towards them, and the estimate projected so that
+the model's gains keep the plant's sign. Why each measure is there and what it costs: README,
+"Profiles", and docs/results.md, "Robustness".
+"""
+PROJECTIONS = ('none', 'covariance')
+
+
+def profile(name: str, **overrides: Any) -> LoopSettings:
+    """Return the settings of the profile ``name`` ('paper', 'robust'), some fields changed."""
+    if name not in PROFILES:
+        raise ValueError(f'profile must be one of {", ".join(PROFILES)}, got {name!r}')
+    return replace(LoopSettings(), **{**PROFILES[name], **overrides})
+
+
+def laguerre_pole(settings: LoopSettings, dt: float) -> float:
+    """Return the Laguerre pole a at the model period (from ``pole`` or its time constant)."""
+    if (settings.pole is None) == (settings.pole_time_constant is None):
+        raise ValueError('give exactly one of pole and pole_time_constant, got '
+                         f'{settings.pole!r} and {settings.pole_time_constant!r}')
+    if settings.pole is not None:
+        return float(settings.pole)
+    tau = settings.pole_time_constant
+    if not math.isfinite(tau) or tau <= 0.0:
+        raise ValueError(f'pole time constant must be a finite time > 0 s, got {tau!r}')
+    period = samples_per_tick(dt, settings.model_period) * dt
+    return math.exp(-period / tau)
+
+
+def initial_weights(settings: LoopSettings, dt: float) -> FloatArray | None:
+    """Return the initial weights the settings give (None: the identifier's default)."""
+    if settings.c0 is not None and settings.static_gain is not None:
+        raise ValueError('give at most one of c0 and static_gain')
+    if settings.static_gain is not None:
+        return static_gain_weights(settings.static_gain, laguerre_pole(settings, dt),
+                                   settings.order)
+    return None if settings.c0 is None else np.asarray(settings.c0, dtype=float)
+
+
+def sign_constraint(settings: LoopSettings, dt: float,
+                    weights: ArrayLike) -> tuple[FloatArray, FloatArray] | None:
+    """
+    Return (normals, floors) of the projection the settings ask for, or None.
+
+    Two half-spaces, for the identifier's ``constrain``: ``gain_sign * Phi(C) >= floor_1`` with
+    Phi = C . S B the law's gain at the horizon (eq. 18), and ``gain_sign * G(C) >= floor_2``
+    with G = C . (I - A)^-1 B the model's static gain. The floors are ``projection_floor`` and
+    ``static_gain_floor`` times the values of the initial weights. Condition 45 needs the first;
+    the paper notes that the static gain must have the plant's sign too, and without the second
+    a model of rig B drifted to a static gain 40 times the plant's and then of the wrong sign,
+    with Phi held up by the first (docs/results.md, "Robustness"). With one weight the two are
+    the same constraint, and the tighter floor is kept. Refuses initial weights whose gains
+    have the wrong sign: the projection would hold the estimate on the wrong side.
+    """
+    if settings.projection not in PROJECTIONS:
+        raise ValueError(f'projection must be one of {", ".join(PROJECTIONS)}, '
+                         f'got {settings.projection!r}')
+    if settings.projection == 'none':
+        return None
+    fractions = [settings.projection_floor]
+    if settings.static_gain_floor is not None:
+        fractions.append(settings.static_gain_floor)
+    for fraction in fractions:
+        if not math.isfinite(fraction) or not 0.0 <= fraction <= 1.0:
+            raise ValueError(f'projection floors must lie in [0, 1], got {fraction!r}')
+    a_matrix, b_vector = laguerre_matrices(laguerre_pole(settings, dt), settings.order)
+    sb, _ = horizon_matrices(a_matrix, b_vector, settings.horizon)
+    static = np.linalg.solve(np.eye(settings.order) - a_matrix, b_vector)
+    normals = settings.gain_sign * np.vstack([sb, static])[:len(fractions)]
+    priors = normals @ np.asarray(weights, dtype=float)
+    for name, prior in zip(('Phi', 'static gain'), priors):
+        if not prior > 0.0:
+            raise ValueError(
+                f'the initial weights give a model {name} of {settings.gain_sign * prior:g}, '
+                f'not of the plant gain sign {settings.gain_sign:+g}: the projection needs a '
+                'prior on the right side')
+    floors = np.asarray(fractions) * priors
+    if settings.order == 1 and len(fractions) == 2:  # parallel: one constraint, the tighter
+        return normals[:1], np.array([max(fractions) * priors[0]])
+    return normals, floors
+
+
+def make_identifier(settings: LoopSettings,
+                    dt: float = 1e-3) -> DirectionalForgettingRLS | ExponentialForgettingRLS:
+    """Return the identifier that ``settings`` names, with its prior and constraint."""
+    c0 = initial_weights(settings, dt)
     if settings.algorithm == 'directional':
-        return DirectionalForgettingRLS(settings.order, settings.forgetting, settings.dead_zone,
-                                        settings.p0, settings.c0)
-    if settings.algorithm == 'exponential':
-        return ExponentialForgettingRLS(settings.order, settings.forgetting, settings.p0,
-                                        settings.c0)
-    raise ValueError(f'algorithm must be one of {ALGORITHMS}, got {settings.algorithm!r}')
+        identifier: DirectionalForgettingRLS | ExponentialForgettingRLS = (
+            DirectionalForgettingRLS(settings.order, settings.forgetting, settings.dead_zone,
+                                     settings.p0, c0))
+    elif settings.algorithm == 'exponential':
+        identifier = ExponentialForgettingRLS(settings.order, settings.forgetting, settings.p0,
+                                              c0)
+    else:
+        raise ValueError(f'algorithm must be one of {ALGORITHMS}, got {settings.algorithm!r}')
+    identifier.leakage = settings.leakage
+    constraint = sign_constraint(settings, dt, identifier.weights)
+    if constraint is not None:
+        identifier.constrain(*constraint)
+    return identifier
+
+
+def make_model(settings: LoopSettings, dt: float) -> ModelState:
+    """Return the Laguerre state at the model period that ``settings`` give."""
+    laguerre = LaguerreFilter(laguerre_pole(settings, dt), settings.order)
+    return ModelState(laguerre, settings.model_input, dt, settings.model_period,
+                      settings.average_output)
+
+
+def make_law(settings: LoopSettings, model: ModelState,
+             phi_min: float = DEFAULT_PHI_MIN) -> PredictiveLaw:
+    """Return the predictive law of ``settings`` on the model's Laguerre network."""
+    return PredictiveLaw(model.filter.A, model.filter.B, settings.horizon,
+                         settings.control_weight, settings.u_min, settings.u_max,
+                         model_input=model.model_input, phi_min=phi_min,
+                         gain_sign=settings.gain_sign)
 
 
 @dataclass
@@ -108,12 +262,12 @@ class LoopResult:
 
 class ClosedLoop:
     """
-    The controller side of the loop: filter, identifier and law, one sample at a time.
+    The controller side of the loop: model state, identifier and law, one sample at a time.
 
     Parameters
     ----------
     settings:
-        The controller settings.
+        The controller settings (default: the robust profile).
     dt:
         The sample period, s (the paper: 1 ms).
 
@@ -121,26 +275,37 @@ class ClosedLoop:
 
     def __init__(self, settings: LoopSettings | None = None, dt: float = 1e-3) -> None:
         self.settings = settings or LoopSettings()
-        if not dt > 0.0:
-            raise ValueError(f'sample period dt must be > 0, got {dt!r}')
         self.dt = float(dt)
+        self._dt_ns = period_ns(dt, 'sample period dt')
         s = self.settings
-        self.model_input = ModelInput.parse(s.model_input)
-        self.filter = LaguerreFilter(s.pole, s.order)
-        self.identifier = make_identifier(s)
-        self.law = PredictiveLaw(self.filter.A, self.filter.B, s.horizon, s.control_weight,
-                                 s.u_min, s.u_max, model_input=self.model_input)
+        self.model = make_model(s, self.dt)
+        self.filter = self.model.filter
+        self.model_input = self.model.model_input
+        self.identifier = make_identifier(s, self.dt)
+        self.law = make_law(s, self.model)
         self.command = self.law.safe_output
         """The last command u_(k-1), applied over the current sample."""
+        self.samples = 0
+        """Samples run so far; sample k is stamped k dt, as the lockstep plant stamps it."""
         self.identifier_resets = 0
         """Times the identifier overflowed and was reset (exponential forgetting only)."""
 
     def step(self, measurement: float, reference: float) -> float:
-        """Run one sample: drive the filter with the last command, identify, compute u_k."""
-        state = self.filter.advance(self.model_input.to_model(self.command))
-        if self.settings.identify and self.identifier.update_or_reset(state, measurement):
-            self.identifier_resets += 1  # P overflowed (exponential forgetting): afresh
-        self.command = self.law.compute(reference, measurement, state, self.identifier.weights)
+        """
+        Run one sample; return the command to apply over the next one.
+
+        The model state takes the last command (the input applied over this sample); at a model
+        tick the identifier updates and the law computes u_k, else the command is held.
+        """
+        stamp = self.samples * self._dt_ns
+        self.samples += 1
+        model = self.model
+        if model.observe(stamp, self.command, measurement):
+            state = model.state
+            if self.settings.identify and self.identifier.update_or_reset(state, model.output):
+                self.identifier_resets += 1  # P overflowed (exponential forgetting): afresh
+            self.command = self.law.compute(reference, model.output, state,
+                                            self.identifier.weights)
         return self.command
 
     def run(self, plant: Plant, reference: ArrayLike) -> LoopResult:

@@ -18,9 +18,11 @@ import numpy as np
 
 from . import analysis
 from .control import LawStatus, SATURATED, status_share
-from .loop import ALGORITHMS, ClosedLoop, LoopResult, LoopSettings
+from .loop import (
+    ALGORITHMS, ClosedLoop, laguerre_pole, LoopResult, LoopSettings, profile, PROFILES)
 from .model_input import ModelInput
 from .plant import FirstOrderPlant
+from .tuning import fit_step, recommend
 
 DEFAULT_STEPS_MM = (2.0, 1.0, 2.5, 0.5)
 
@@ -34,9 +36,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         metavar='MM', help='reference levels, mm (default: %(default)s)')
     parser.add_argument('--step-duration', type=float, default=10.0, metavar='S',
                         help='duration of each step, s (default: %(default)s)')
+    parser.add_argument('--profile', choices=tuple(PROFILES), default='robust',
+                        help='controller profile; robust is tuned to the test plant by the '
+                             'rules of tune (default: %(default)s)')
     parser.add_argument('--order', type=int, default=defaults.order, help='N')
-    parser.add_argument('--pole', type=float, default=defaults.pole, help='Laguerre pole a')
-    parser.add_argument('--horizon', type=int, default=defaults.horizon, help='Hp, samples')
+    parser.add_argument('--pole', type=float, default=None,
+                        help='Laguerre pole a (default: from the profile)')
+    parser.add_argument('--horizon', type=int, default=defaults.horizon,
+                        help='Hp, model periods')
     parser.add_argument('--control-weight', type=float, default=defaults.control_weight,
                         help='r of eq. 21')
     parser.add_argument('--algorithm', choices=ALGORITHMS, default=defaults.algorithm)
@@ -71,9 +78,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if forgetting is None:
         forgetting = 0.5 if args.algorithm == 'directional' else 0.99
     try:
-        settings = LoopSettings(pole=args.pole, order=args.order, horizon=args.horizon,
-                                control_weight=args.control_weight, algorithm=args.algorithm,
-                                forgetting=forgetting, model_input=args.model_input)
+        changes = {}
+        if args.profile == 'robust':  # tune's rules on an open-loop 3 V step of the test plant
+            plant = FirstOrderPlant(noise_std=args.noise, seed=args.seed + 1)
+            voltage = np.full(20_001, 3.0)
+            voltage[0] = 0.0
+            output = np.array([plant.step(float(u), 1e-3) for u in voltage])
+            model = fit_step(np.arange(voltage.size) * 1e-3, voltage, output, args.model_input)
+            changes = recommend(model).settings()
+        if args.pole is not None:
+            changes.update(pole=args.pole, pole_time_constant=None)
+        settings = profile(args.profile, order=args.order, horizon=args.horizon,
+                           control_weight=args.control_weight, algorithm=args.algorithm,
+                           forgetting=forgetting, model_input=args.model_input, **changes)
         loop = ClosedLoop(settings)
         plant = FirstOrderPlant(noise_std=args.noise, seed=args.seed)
     except ValueError as error:
@@ -85,7 +102,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     result = loop.run(plant, reference)
     elapsed = time.perf_counter() - start
     print(f'offline closed loop: first-order test plant (1 mm/V, tau 1 s, noise {args.noise:g} m)'
-          f', a={settings.pole} N={settings.order} Hp={settings.horizon} '
+          f', {args.profile} profile: a={laguerre_pole(settings, loop.dt):.6g} at a model '
+          f'period of {loop.model.period:g} s, N={settings.order} Hp={settings.horizon} '
           f'r={settings.control_weight:g} {settings.algorithm} lambda={forgetting:g} '
           f'input={settings.model_input}, 0..3 V, 1 kHz')
     print('\n'.join(report(result)))

@@ -91,3 +91,21 @@ def test_means_and_bad_input():
         analysis.steps(np.zeros(3), np.zeros(2), np.zeros(3))
     with pytest.raises(ValueError, match='gaps'):
         analysis.steps(t, np.full(t.shape, np.nan), reference)
+
+
+def test_chatter_counts_switches_between_the_limits_and_the_spread():
+    time = np.arange(1000) * 1e-3
+    reference = np.where(time < 0.5, 1e-3, 2e-3)
+    bang = np.tile([0.0, 3.0], 500)  # limit to limit every sample
+    c = analysis.chatter(time, reference, bang, 0.0, 3.0)
+    assert c.switches_per_second == pytest.approx(999 / 0.999)
+    assert c.at_limit_share == 1.0 and c.command_std == pytest.approx(1.5)
+    # passing through the middle counts once per change of limit; the middle is not a limit
+    ramp = np.concatenate([np.zeros(250), np.full(250, 1.5), np.full(250, 3.0), np.zeros(250)])
+    c = analysis.chatter(time, reference, ramp, 0.0, 3.0)
+    assert c.switches_per_second == pytest.approx(2 / 0.999)
+    assert c.at_limit_share == pytest.approx(0.75)
+    # the spread is over the second half of each step: [1.5 ...] and [0 ...] there
+    assert c.command_std == pytest.approx(0.0)
+    with pytest.raises(ValueError, match='equal length'):
+        analysis.chatter(time, reference[:10], bang, 0.0, 3.0)

@@ -1,14 +1,19 @@
-"""The offline closed loop on the first-order test plant."""
+"""The offline closed loop on the first-order test plant, under both profiles."""
 
 import numpy as np
 import pytest
 
 from sma_laguerre_control.control import LawStatus
-from sma_laguerre_control.loop import ClosedLoop, LoopSettings
+from sma_laguerre_control.loop import ClosedLoop, LoopSettings, profile
 from sma_laguerre_control.plant import FirstOrderPlant
 
 DT = 1e-3
 PLANT_MAX = 3e-3  # gain 1 mm/V at the 3 V limit
+
+
+def paper(**changes):
+    """Return the paper profile's settings (the properties below are the paper's law's)."""
+    return profile('paper', **changes)
 
 
 def steps(*levels_and_seconds):
@@ -23,7 +28,7 @@ def settled_error(result, end, window=1.0):
 
 
 def test_paper_defaults_reach_a_step_without_steady_state_error():
-    result = ClosedLoop(LoopSettings()).run(FirstOrderPlant(), steps((2e-3, 10.0)))
+    result = ClosedLoop(paper()).run(FirstOrderPlant(), steps((2e-3, 10.0)))
     assert abs(settled_error(result, len(result.output))) < 1e-6 * 2e-3
     assert np.all((result.command >= 0.0) & (result.command <= 3.0))
     assert result.saturated_share > 0.0  # the start of the step saturates at 3 V
@@ -33,7 +38,7 @@ def test_paper_defaults_reach_a_step_without_steady_state_error():
 @pytest.mark.parametrize('c0', [[5e-3, 0, 0, 0, 0], [1e-2, 0, 0, 0, 0],
                                 [3e-4, 2e-4, 1e-4, 5e-5, 0]])
 def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
-    settings = LoopSettings(identify=False, c0=c0)
+    settings = paper(identify=False, c0=c0)
     result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 30.0), (1e-3, 30.0)))
     for end in (30_000, 60_000):
         assert abs(settled_error(result, end)) < 1e-6 * 1e-3, end
@@ -42,7 +47,7 @@ def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
 def test_model_that_breaks_the_stability_condition_cycles_within_the_limits():
     """Section 3.3: for this model Hp = 3 is too short (eq. 25 has |z| > 1)."""
     c0 = np.array([2e-4, -1e-4, 3e-4, 0, 1e-4])
-    loop = ClosedLoop(LoopSettings(identify=False, c0=c0))
+    loop = ClosedLoop(paper(identify=False, c0=c0))
     assert loop.law.model_loop_radius(c0) > 1.0
     result = loop.run(FirstOrderPlant(), steps((2e-3, 20.0)))
     assert abs(settled_error(result, 20_000)) > 0.01 * 2e-3  # no convergence
@@ -54,14 +59,14 @@ def test_model_that_breaks_the_stability_condition_cycles_within_the_limits():
 
 def test_noisy_plant_tracks_in_the_mean():
     plant = FirstOrderPlant(noise_std=2e-6, seed=3)
-    settings = LoopSettings(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, c0=[5e-3, 0, 0, 0, 0])
     result = ClosedLoop(settings).run(plant, steps((1.5e-3, 10.0)))
     assert abs(settled_error(result, len(result.output), window=5.0)) < 0.01 * 1.5e-3
 
 
 def test_saturation_does_not_wind_up():
     """Unreachable reference for 10 s (the law sits at 3 V), then a reachable one."""
-    settings = LoopSettings(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, c0=[5e-3, 0, 0, 0, 0])
     result = ClosedLoop(settings).run(FirstOrderPlant(), steps((5e-3, 10.0), (1e-3, 10.0)))
     before = result.command[9_000:10_000]
     assert np.all(before == 3.0)
@@ -81,7 +86,7 @@ def test_driving_the_filter_with_the_unsaturated_command_would_wind_up():
                                             self.identifier.weights)
             return self.command
 
-    settings = LoopSettings(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, c0=[5e-3, 0, 0, 0, 0])
     reference = steps((5e-3, 10.0), (1e-3, 10.0))
     wound = UnsaturatedFilterLoop(settings).run(FirstOrderPlant(), reference)
     below = np.nonzero(wound.command[10_000:] < 3.0)[0]
@@ -92,7 +97,7 @@ def test_driving_the_filter_with_the_unsaturated_command_would_wind_up():
 def test_r_positive_leaves_the_predicted_offset():
     weights = [5e-3, 0, 0, 0, 0]
     r = 2e-5
-    settings = LoopSettings(identify=False, c0=weights, control_weight=r)
+    settings = paper(identify=False, c0=weights, control_weight=r)
     loop = ClosedLoop(settings)
     result = loop.run(FirstOrderPlant(), steps((1e-3, 20.0)))
     phi, _ = loop.law.gains(np.array(weights))
@@ -102,14 +107,14 @@ def test_r_positive_leaves_the_predicted_offset():
 
 
 def test_wrong_sign_goes_to_a_limit_and_is_reported():
-    settings = LoopSettings(identify=False, c0=[-1e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, c0=[-1e-3, 0, 0, 0, 0])
     result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 2.0)))
     assert np.all((result.status & int(LawStatus.SIGN_VIOLATED)) != 0)
     assert np.all(result.command[10:] == 0.0)
 
 
 def test_run_records_consistent_signals():
-    loop = ClosedLoop(LoopSettings(order=2))
+    loop = ClosedLoop(paper(order=2))
     result = loop.run(FirstOrderPlant(), steps((1e-3, 1.0)))
     assert result.weights.shape == (1000, 2)
     np.testing.assert_allclose(result.time[:2], [DT, 2 * DT])
@@ -118,9 +123,68 @@ def test_run_records_consistent_signals():
 
 
 def test_exponential_forgetting_and_squared_input_are_selectable():
-    for settings in (LoopSettings(algorithm='exponential', forgetting=0.99),
-                     LoopSettings(model_input='squared')):
+    for settings in (paper(algorithm='exponential', forgetting=0.99),
+                     paper(model_input='squared')):
         result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 10.0)))
         assert abs(settled_error(result, 10_000)) < 1e-4 * 2e-3
     with pytest.raises(ValueError, match='algorithm'):
-        ClosedLoop(LoopSettings(algorithm='kalman'))
+        ClosedLoop(paper(algorithm='kalman'))
+
+
+# Profiles -------------------------------------------------------------------------------------
+
+def test_paper_profile_is_the_papers_loop_to_the_bit():
+    """profile('paper') runs l_k = A l + B u_(k-1), C_k = update(l_k, y_k), u_k = law(...)."""
+    from sma_laguerre_control.control import PredictiveLaw
+    from sma_laguerre_control.identification import DirectionalForgettingRLS
+    from sma_laguerre_control.laguerre import LaguerreFilter
+    reference = steps((2e-3, 3.0), (1e-3, 3.0))
+    result = ClosedLoop(profile('paper')).run(FirstOrderPlant(noise_std=2e-6, seed=4), reference)
+    plant = FirstOrderPlant(noise_std=2e-6, seed=4)
+    filt = LaguerreFilter(0.9, 5)
+    rls = DirectionalForgettingRLS(5, 0.5, 1e-3, 1e5)
+    law = PredictiveLaw(filt.A, filt.B, 3, 0.0, 0.0, 3.0)
+    u = 0.0
+    for k, r in enumerate(reference):
+        y = plant.step(u, DT)
+        state = filt.advance(u)
+        rls.update(state, y)
+        u = law.compute(r, y, state, rls.weights)
+        assert result.output[k] == y and result.command[k] == u, k
+
+
+def test_robust_profile_holds_the_command_between_model_ticks():
+    result = ClosedLoop(LoopSettings()).run(FirstOrderPlant(gain=1.4e-3, time_constant=5.0),
+                                            steps((1e-3, 10.0)))
+    changes = np.nonzero(np.diff(result.command))[0] + 1
+    assert changes.size > 10 and np.all(changes % 10 == 0)  # ticks at samples 0, 10, 20, ...
+
+
+def test_robust_profile_tracks_where_the_paper_loses_the_sign():
+    """The test plant's downward steps: the paper's Hp = 3 loses condition 45 (README)."""
+    reference = steps((2e-3, 10.0), (1e-3, 10.0), (2.5e-3, 10.0), (0.5e-3, 10.0))
+    plant = {'gain': 1e-3, 'time_constant': 1.0}
+    lost = ClosedLoop(profile('paper')).run(FirstOrderPlant(**plant), reference)
+    assert np.mean((lost.status & int(LawStatus.SIGN_VIOLATED)) != 0) > 0.5
+    # robust, with the settings tune gives this plant (time to 63 %: 1 s; 1 mm/V)
+    robust = ClosedLoop(profile('robust', pole_time_constant=1.0, model_period=0.002,
+                                static_gain=1e-3)).run(FirstOrderPlant(**plant), reference)
+    assert not np.any((robust.status & int(LawStatus.SIGN_VIOLATED)) != 0)
+    for end in (10_000, 20_000, 30_000, 40_000):
+        error = settled_error(robust, end)
+        assert abs(error) < 0.01 * 1e-3, (end, error)
+
+
+def test_profiles_and_settings_are_checked():
+    assert profile('robust') == LoopSettings()
+    with pytest.raises(ValueError, match='profile'):
+        profile('fast')
+    for bad, match in (({'pole': 0.9}, 'exactly one of pole'),
+                       ({'pole_time_constant': None}, 'exactly one of pole'),
+                       ({'c0': [1e-3, 0, 0, 0, 0]}, 'at most one of c0 and static_gain'),
+                       ({'static_gain': -1e-3}, 'right side'),
+                       ({'projection': 'euclidean'}, 'projection'),
+                       ({'projection_floor': 2.0}, 'floors'),
+                       ({'model_period': 0.0105}, 'model period')):
+        with pytest.raises(ValueError, match=match):
+            ClosedLoop(profile('robust', **bad))

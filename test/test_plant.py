@@ -8,7 +8,7 @@ import pytest
 
 from sma_laguerre_control import characterization as ch
 from sma_laguerre_control.control import LawStatus
-from sma_laguerre_control.loop import ClosedLoop
+from sma_laguerre_control.loop import ClosedLoop, profile
 from sma_laguerre_control.plant import (
     AntagonisticPair, load_disturbances, load_rig, MeasuredPlant, Sensor, SingleWire)
 
@@ -204,14 +204,23 @@ def measured_rig_a(thermal_expansion=None, seed=0):
 
 
 def test_paper_defaults_track_a_step_on_rig_a():
-    result = ClosedLoop().run(measured_rig_a(), np.full(30_000, 2e-3))
+    result = ClosedLoop(profile('paper')).run(measured_rig_a(), np.full(30_000, 2e-3))
     assert float(np.mean(result.output[-1000:])) == pytest.approx(2e-3, rel=0.02)
 
 
 def test_thermal_expansion_deadlocks_the_start_as_documented():
     """With the data sheet's expansion, heating first lengthens the wire: a negative gain."""
-    result = ClosedLoop().run(measured_rig_a(thermal_expansion=1e-5), np.full(10_000, 2e-3))
+    result = ClosedLoop(profile('paper')).run(measured_rig_a(thermal_expansion=1e-5),
+                                              np.full(10_000, 2e-3))
     violated = (result.status & int(LawStatus.SIGN_VIOLATED)) != 0
     assert violated[-5000:].all()
     assert np.all(result.command[-5000:] == 0.0)  # held at 0 V: no excitation, no recovery
     assert abs(float(np.mean(result.output[-1000:]))) < 1e-4
+
+
+def test_robust_profile_gets_past_the_thermal_expansion_start():
+    """The projection keeps the model's gains positive while the wire lengthens before As."""
+    result = ClosedLoop(profile('robust')).run(measured_rig_a(thermal_expansion=1e-5),
+                                               np.full(30_000, 2e-3))
+    assert float(np.mean(result.output[-1000:])) == pytest.approx(2e-3, rel=0.01)
+    assert not ((result.status & int(LawStatus.SIGN_VIOLATED)) != 0).any()

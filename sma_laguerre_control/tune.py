@@ -1,0 +1,89 @@
+"""
+``tune``: the robust profile's rig-dependent settings, from an open-loop step of the rig.
+
+One source of the step: ``--rig NAME_OR_FILE`` runs a simulated rig (sim/rigs name or file)
+open loop at its supply limit; ``--bag BAG`` reads a recorded step from a bag (joint_states:
+the stamp, position and the applied voltage in effort, as the plant node publishes them);
+``--csv FILE`` reads three columns, time (s), voltage (V) and output (m), with a header line.
+The record must start at rest and hold one voltage step until the output settles.
+
+Prints the first-order-plus-dead-time model of the step and the settings it gives
+(``tuning``: the rules and their reasons), as lines for a config/ parameter file.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+import sys
+
+import numpy as np
+
+from .model_input import ModelInput
+from .tuning import fit_step, recommend, rig_step
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(prog='tune', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument('--rig', metavar='NAME_OR_FILE', help='a simulated rig')
+    source.add_argument('--bag', type=Path, help='a bag holding an open-loop step')
+    source.add_argument('--csv', type=Path, metavar='FILE', help='time,voltage,output columns')
+    parser.add_argument('--voltage', type=float, default=None, metavar='V',
+                        help='--rig: the step (default: the supply limit)')
+    parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
+                        default='voltage', help='the model input the gain is per')
+    parser.add_argument('--sample-rate', type=float, default=1000.0, metavar='HZ',
+                        help='of the controller (default: %(default)s)')
+    return parser.parse_args(argv)
+
+
+def _record(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if args.rig is not None:
+        return rig_step(args.rig, args.voltage, dt=1.0 / args.sample_rate)
+    if args.bag is not None:
+        from .analysis import read_bag
+        signals = read_bag(args.bag)
+        return signals.time, signals.applied, signals.output
+    try:
+        table = np.loadtxt(args.csv, delimiter=',', skiprows=1, ndmin=2)
+    except (OSError, ValueError) as error:
+        raise ValueError(f'{args.csv}: cannot read three numeric columns: {error}') from None
+    if table.shape[1] != 3:
+        raise ValueError(f'{args.csv}: expected 3 columns (time, voltage, output), got '
+                         f'{table.shape[1]}')
+    return table[:, 0], table[:, 1], table[:, 2]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Fit the step and print the recommendation."""
+    args = parse_args(argv)
+    if not args.sample_rate > 0.0:
+        print('tune: --sample-rate must be > 0', file=sys.stderr)
+        return 2
+    from .analysis import BagError
+    from .plant.scenario import ScenarioError
+    try:
+        time, voltage, output = _record(args)
+        model = fit_step(time, voltage, output, args.model_input)
+        recommendation = recommend(model, 1.0 / args.sample_rate)
+    except (ValueError, ScenarioError, BagError, OSError) as error:
+        print(f'tune: {error}', file=sys.stderr)
+        return 2
+    unit = 'm/V' if args.model_input == 'voltage' else 'm/V^2'
+    print(f'open-loop step of {model.step:g} ({args.model_input}): output change '
+          f'{model.change * 1e3:.4f} mm, static gain {model.static_gain:.4g} {unit}, dead time '
+          f'{model.dead_time:.3f} s, time constant {model.time_constant:.3f} s (63 % after '
+          f'{model.residence_time:.3f} s)')
+    print('robust profile settings (config/<rig>.yaml, under /**):')
+    print(f'    laguerre_time_constant: {recommendation.pole_time_constant!r}   # s')
+    print(f'    model_period: {recommendation.model_period!r}   # s')
+    print(f'    static_gain: {recommendation.static_gain!r}   # {unit}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
