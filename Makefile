@@ -12,9 +12,10 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_I
 .PHONY: demo test bench venv clean
 
 RIG ?= single_wire
+PROFILE ?= robust
 
 demo: $(STAMP)
-	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.demo --rig $(RIG)
+	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.demo --rig $(RIG) --profile $(PROFILE)
 
 test: $(STAMP)
 	$(ROS_ENV) $(BIN)/python -m pytest
@@ -22,6 +23,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_core.py
 	$(BIN)/python bench/bench_plant.py
+	$(BIN)/python bench/bench_blas.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --recorder
 

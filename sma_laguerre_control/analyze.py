@@ -20,7 +20,7 @@ import sys
 import numpy as np
 
 from . import analysis
-from .laguerre import LaguerreFilter
+from .loop import LoopSettings, make_model, profile, PROFILES
 from .model_input import ModelInput
 
 
@@ -38,28 +38,54 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='centred moving average on y, s (default: %(default)s)')
     parser.add_argument('--band', type=float, default=0.05,
                         help='settling band, share of the step (default: %(default)s)')
-    parser.add_argument('--pole', type=float, default=0.9,
-                        help='Laguerre pole, for the identification error (default: 0.9)')
+    parser.add_argument('--profile', choices=tuple(PROFILES), default='robust',
+                        help='the controller profile of the run: its Laguerre model gives the '
+                             'identification error (default: %(default)s)')
+    parser.add_argument('--pole', type=float, default=None,
+                        help='Laguerre pole a, over the profile (the paper: 0.9)')
+    parser.add_argument('--pole-time-constant', type=float, default=None, metavar='S',
+                        help='Laguerre time constant, s, over the profile (rig B: 7.7)')
+    parser.add_argument('--model-period', type=float, default=None, metavar='S',
+                        help='model period, s, over the profile')
     parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
                         default='voltage', help='for the identification error')
+    parser.add_argument('--limits', type=float, nargs=2, default=None, metavar=('LOW', 'HIGH'),
+                        help='command limits, V, for the chatter figures (default: 0 3, or '
+                             '-3 3 when the command goes negative)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write the criteria as JSON')
     parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
     return parser.parse_args(argv)
 
 
-def identification_error(signals: analysis.BagSignals, pole: float,
-                         model_input: ModelInput) -> np.ndarray | None:
-    """Return y_k - C_(k-1)^T l_k per sample (the identifier's a-priori error), if possible."""
+def model_settings(args: argparse.Namespace, order: int) -> LoopSettings:
+    """Return the settings of the run's Laguerre model: the profile, with the options given."""
+    changes: dict = {'order': order, 'model_input': args.model_input}
+    if args.pole is not None:
+        changes.update(pole=args.pole, pole_time_constant=None)
+    if args.pole_time_constant is not None:
+        changes.update(pole=None, pole_time_constant=args.pole_time_constant)
+    if args.model_period is not None:
+        changes['model_period'] = args.model_period or None
+    return profile(args.profile, **changes)
+
+
+def identification_error(signals: analysis.BagSignals, settings: LoopSettings,
+                         dt: float) -> np.ndarray | None:
+    """
+    Return the identifier's a-priori error y - C^T l at each model tick (NaN between).
+
+    The Laguerre state of the run's model, driven by the recorded applied input, against the
+    weights published before the tick; None without weights or with gaps in the input.
+    """
     if signals.weights is None or not np.all(np.isfinite(signals.applied)):
         return None
-    order = signals.weights.shape[1]
-    filt = LaguerreFilter(pole, order)
+    model = make_model(settings, dt)
     index = np.searchsorted(signals.weights_time, signals.time, side='left') - 1
     error = np.full(signals.time.shape, np.nan)
+    stamps = np.round(signals.time * 1e9).astype(np.int64)
     for k, (u, y) in enumerate(zip(signals.applied, signals.output)):
-        state = filt.advance(model_input.to_model(float(u)))
-        if index[k] >= 0:
-            error[k] = y - float(signals.weights[index[k]] @ state)
+        if model.observe(int(stamps[k]), float(u), float(y)) and index[k] >= 0:
+            error[k] = model.output - float(signals.weights[index[k]] @ model.state)
     return error
 
 
@@ -139,7 +165,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print('missing: ' + ', '.join(signals.missing) + ' (analysed without them)')
     applied = signals.command if signals.command is not None else signals.applied
     print(f'control signal within [{np.nanmin(applied):.3f}, {np.nanmax(applied):.3f}] V')
-    error = identification_error(signals, args.pole, ModelInput.parse(args.model_input))
+    error = None
+    if signals.weights is not None:
+        dt = float(np.median(np.diff(signals.time)))
+        try:
+            error = identification_error(signals, model_settings(args, signals.weights.shape[1]),
+                                         dt)
+        except ValueError as problem:
+            print(f'analyze: no identification error: {problem}', file=sys.stderr)
     if error is not None and np.isfinite(error).any():
         print(f'identification error: mean {np.nanmean(error):.3e} m, '
               f'variance {np.nanvar(error):.3e} m^2')
@@ -150,8 +183,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = analysis.steps(signals.time, signals.reference, signals.output, args.band,
                               args.smoothing)
         print(analysis.table(rows))
+        low, high = args.limits or ((-3.0, 3.0) if np.nanmin(signals.applied) < 0.0
+                                    else (0.0, 3.0))
+        chatter = analysis.chatter(signals.time, signals.reference, signals.applied, low, high)
+        print(f'chatter: {chatter.switches_per_second:.1f} switches between {low:g} and '
+              f'{high:g} V per second, command std {chatter.command_std:.3f} V in the second '
+              f'halves of the steps, {100 * chatter.at_limit_share:.1f} % of the samples at a '
+              'limit')
         result = {'steps': [r.as_dict() for r in rows],
-                  'mean': analysis.means(rows).as_dict()}
+                  'mean': analysis.means(rows).as_dict(), 'chatter': chatter.as_dict()}
     if args.json:
         payload = result or {'steps': [], 'mean': None}
         payload['missing'] = signals.missing

@@ -14,6 +14,7 @@ with saturation the loop cannot diverge, it is pinned at a limit or cycles inste
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import functools
 import math
 from typing import Any
 
@@ -21,9 +22,10 @@ import numpy as np
 
 from . import analysis
 from .control import LawStatus, PIController, SATURATED, status_share
-from .loop import ClosedLoop, LoopSettings
+from .loop import ClosedLoop, profile
 from .plant import AntagonisticPair, MeasuredPlant, SingleWire
-from .plant.scenario import load_disturbances, load_reference, load_rig
+from .plant.scenario import load_disturbances, load_reference, load_rig, Rig
+from .tuning import tune_rig
 
 DT = 1e-3
 MM = 1e-3
@@ -58,12 +60,19 @@ class Spec:
     pi: tuple[float, float] | None = None
     """(kp, ti) of the PI baseline."""
     disturbances: str | None = None
-    profile: str = 'variable_steps'
+    reference: str = 'variable_steps'
+    """The reference profile in sim/references (or a path)."""
     scale: float = 1.0
     offset: float = 0.0
     duration: float | None = None
     seed: int = 0
     keep_signals: bool = False
+    profile: str = 'robust'
+    """'robust' (the default) or 'paper' (``loop.PROFILES``)."""
+    settings: dict[str, Any] = field(default_factory=dict)
+    """Further ``LoopSettings`` fields, over the profile's."""
+    variant: str = ''
+    """What ``settings`` changes, for the report (the levers experiment)."""
 
 
 @dataclass
@@ -83,6 +92,9 @@ class Result:
     wall_seconds: float
     identifier_resets: int = 0
     signals: dict[str, np.ndarray] = field(default_factory=dict)
+    chatter: analysis.Chatter | None = None
+    projections: int = 0
+    """Identifier updates the sign projection moved (robust profile)."""
 
     def entry(self) -> dict[str, Any]:
         """Return the sweep --json entry."""
@@ -96,7 +108,10 @@ class Result:
                 'sign_violated_share': self.sign_violated_share,
                 'identification_error_variance': self.identification_error_variance,
                 'peak_weight': self.peak_weight, 'burst_seconds': self.burst_seconds,
-                'identifier_resets': self.identifier_resets}
+                'identifier_resets': self.identifier_resets, 'rig': s.rig,
+                'profile': s.profile if s.controller != 'pi' else None, 'seed': s.seed,
+                'projections': self.projections,
+                **(self.chatter.as_dict() if self.chatter else {})}
 
 
 class _Disturbed:
@@ -111,9 +126,9 @@ class _Disturbed:
         return self.plant.step(u, dt)
 
 
-def make_plant(spec: Spec):
-    """Return the measured (and disturbed) rig of a run."""
-    rig = load_rig(spec.rig)
+def make_plant(spec: Spec, rig: Rig | None = None):
+    """Return the measured (and disturbed) rig of a run (``rig``: its loaded parameters)."""
+    rig = rig or load_rig(spec.rig)
     physics = AntagonisticPair(rig) if rig.kind == 'antagonistic' else SingleWire(rig)
     plant = MeasuredPlant(physics, rig.make_sensor(spec.seed))
     if spec.disturbances:
@@ -123,10 +138,10 @@ def make_plant(spec: Spec):
 
 def reference_of(spec: Spec) -> np.ndarray:
     """Return the reference per sample of a run."""
-    profile = load_reference(spec.profile).scaled(spec.scale, spec.offset)
-    duration = spec.duration or profile.duration
+    shape = load_reference(spec.reference).scaled(spec.scale, spec.offset)
+    duration = spec.duration or shape.duration
     t = np.arange(int(round(duration / DT))) * DT
-    return np.array([profile.value(x) for x in t])
+    return np.array([shape.value(x) for x in t])
 
 
 def run_pi(plant, reference: np.ndarray, pi: PIController) -> dict[str, np.ndarray]:
@@ -150,28 +165,50 @@ def bursts(weights: np.ndarray) -> tuple[float, float]:
     return float(magnitude.max()), float(np.count_nonzero(magnitude > threshold) * DT)
 
 
+@functools.lru_cache(maxsize=8)
+def _tuned(path: str, model_input: str) -> tuple[tuple[str, float], ...]:
+    _model, recommendation = tune_rig(load_rig(path), model_input, DT)
+    return tuple(recommendation.settings().items())
+
+
+def tuned_settings(rig: Rig, model_input: str = 'voltage') -> dict[str, float]:
+    """
+    Return the robust profile's rig-dependent settings for a rig, as ``tune`` recommends them.
+
+    The robust runs of the sweep use them (a ``Spec.settings`` entry still overrides), so that
+    any rig file given with ``--rig`` is run with settings of its own (tuning, module docstring).
+    """
+    return dict(_tuned(str(rig.path), model_input))
+
+
 def run(spec: Spec) -> Result:
     """Run one experiment and return its result."""
     import time as clock
     start = clock.perf_counter()
     reference = reference_of(spec)
-    plant = make_plant(spec)
-    u_min = -3.0 if spec.rig == 'antagonistic' else 0.0
+    rig = load_rig(spec.rig)
+    plant = make_plant(spec, rig)
+    u_max = rig.supply_limit
+    u_min = -u_max if rig.kind == 'antagonistic' else 0.0  # a signed command, split by sign
     weights = np.zeros((0, spec.order))
     error_variance = math.nan
     resets = 0
+    projections = 0
     if spec.controller == 'pi':
         kp, ti = spec.pi
-        signals = run_pi(plant, reference, PIController(kp, ti, DT, u_min, 3.0))
+        signals = run_pi(plant, reference, PIController(kp, ti, DT, u_min, u_max))
         time = np.arange(1, reference.shape[0] + 1) * DT
     else:
         r = spec.control_weight * (MM * MM if spec.output_unit == 'mm' else 1.0)
-        settings = LoopSettings(order=spec.order, horizon=spec.horizon, control_weight=r,
-                                u_min=u_min, algorithm=spec.algorithm,
-                                forgetting=spec.forgetting, model_input=spec.model_input)
+        tuned = tuned_settings(rig, spec.model_input) if spec.profile == 'robust' else {}
+        settings = profile(spec.profile, order=spec.order, horizon=spec.horizon,
+                           control_weight=r, u_min=u_min, u_max=u_max, algorithm=spec.algorithm,
+                           forgetting=spec.forgetting, model_input=spec.model_input,
+                           **{**tuned, **spec.settings})
         loop = ClosedLoop(settings, DT)
         result = loop.run(plant, reference)
         resets = loop.identifier_resets
+        projections = loop.identifier.projections
         signals = {'output': result.output, 'command': result.command,
                    'status': result.status}
         weights = result.weights
@@ -184,6 +221,7 @@ def run(spec: Spec) -> Result:
     saturated = status_share(status, SATURATED)
     violated = status_share(status, LawStatus.SIGN_VIOLATED)
     peak, burst = bursts(weights) if weights.size else (math.nan, math.nan)
+    chatter = analysis.chatter(time, reference, signals['command'], u_min, u_max)
     kept = {}
     if spec.keep_signals:
         stride = 20
@@ -193,7 +231,7 @@ def run(spec: Spec) -> Result:
             kept['weights'] = weights[::stride]
     return Result(spec, rows, m, unstable, saturated, violated, error_variance, peak, burst,
                   [float(c) for c in weights[-1]] if weights.size else [],
-                  clock.perf_counter() - start, resets, kept)
+                  clock.perf_counter() - start, resets, kept, chatter, projections)
 
 
 def pi_tuning(rig: str = 'single_wire') -> tuple[float, float, dict[str, float]]:

@@ -8,6 +8,7 @@ results) is included as it is, so that a new sweep never overwrites it.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from datetime import date
 import math
 from pathlib import Path
@@ -15,6 +16,21 @@ from pathlib import Path
 import numpy as np
 
 from . import experiments as ex
+from .loop import profile
+
+TARGETS = (
+    ('no unstable run in the robustness grid', 'unstable runs', lambda v: v == 0),
+    ('rig A, N = 5, Hp = 3: MO <= 0.5 %', 'A53 MO', lambda v: v <= 0.5),
+    ('rig A, N = 5, Hp = 3: MST <= 4 s', 'A53 MST', lambda v: v <= 4.0),
+    ('rig A, N = 5, Hp = 3: MSSE <= 0.1 %', 'A53 MSSE', lambda v: v <= 0.1),
+    ('rig A, N = 5, Hp = 3: MOS <= 0.3 %', 'A53 MOS', lambda v: v <= 0.3),
+    ('rig A, N = 5, Hp = 3: saturated in under 25 % of the samples', 'A53 saturated %',
+     lambda v: v < 25.0),
+    ('every rig A configuration: MSSE <= 1 %', 'A MSSE', lambda v: v <= 1.0),
+    ('every rig A configuration: MST <= 8 s, every step settled', 'A MST', lambda v: v <= 8.0),
+    ('rig B: MSSE <= 0.5 %', 'B MSSE', lambda v: v <= 0.5),
+)
+"""Issue 8's targets for the robust profile: (text, key of ``worst``, test)."""
 
 
 def fmt(value: float | None, digits: int = 1) -> str:
@@ -27,115 +43,281 @@ def fmt(value: float | None, digits: int = 1) -> str:
 def _criteria(result: ex.Result) -> str:
     m = result.means
     unsettled = f' ({m.unsettled} not settled)' if m.unsettled else ''
-    return (f'{fmt(m.MO)} | {fmt(m.MST)}{unsettled} | {fmt(m.MSSE)} | {fmt(m.MOS)}'
+    return (f'{fmt(m.MO)} | {fmt(m.MST)}{unsettled} | {fmt(m.MSSE, 2)} | {fmt(m.MOS)}'
             f' | {"yes" if result.unstable else "no"}')
 
 
+def _chatter(result: ex.Result) -> str:
+    c = result.chatter
+    if c is None:
+        return '– | –'
+    return f'{c.switches_per_second:.1f} | {fmt(c.command_std, 2)}'
+
+
+def _of(results: Sequence[ex.Result], experiment: str) -> list[ex.Result]:
+    return [r for r in results if r.spec.experiment == experiment]
+
+
+def _profiles(results: Sequence[ex.Result]) -> list[str]:
+    seen: list[str] = []
+    for r in results:
+        if r.spec.controller != 'pi' and r.spec.profile not in seen:
+            seen.append(r.spec.profile)
+    return seen
+
+
 def _table2(results: list[ex.Result]) -> list[str]:
-    by = {(r.spec.horizon, r.spec.control_weight, r.spec.output_unit): r for r in results
-          if r.spec.experiment == 'table2'}
-    if not by:
+    runs = _of(results, 'table2')
+    if not runs:
         return []
+    spread = _seed_spread(_of(results, 'robustness'))
     lines = ['## Table 2: prediction horizon and control weight (rig A, N = 5)', '',
              'Each cell: simulation with the output in m (SI, as the package runs) / '
              'simulation with r read for an output in mm (r x 1e-6) / the paper. "n.a." is '
              'unstable; "–" is not computable (no step settled). r = 0 does not depend on '
-             'the unit.', '',
-             '| Hp | criterion | r = 1e-2 | r = 1e-4 | r = 0 |', '|---|---|---|---|---|']
+             'the unit; below each r = 0 cell of MO and MSSE, the range over the robustness '
+             "grid's sensor seeds (seed 0 is the table's).", '']
     names = ('MO %', 'MST s', 'MSSE %', 'MOS %')
-    for hp in (30, 15, 3):
-        for c, name in enumerate(names):
-            cells = []
-            for r in (1e-2, 1e-4, 0.0):
-                parts = []
-                for unit in ('m', 'mm'):
-                    run = by.get((hp, r, unit)) or (by.get((hp, r, 'm')) if r == 0.0 else None)
-                    if run is None:
-                        continue
-                    value = (run.means.MO, run.means.MST, run.means.MSSE, run.means.MOS)[c]
-                    parts.append('n.a.' if run.unstable and c == 0 else fmt(value))
-                    if r == 0.0:
-                        break
-                paper = ex.PAPER_TABLE2[(hp, r)]
-                parts.append('n.a.' if paper is None else fmt(paper[c]))
-                cells.append(' / '.join(parts))
-            lines.append(f'| {hp} | {name} | ' + ' | '.join(cells) + ' |')
-    lines += ['', 'Unstable runs of the simulation (n.a.): ' + (', '.join(
-        r.spec.label for r in by.values() if r.unstable) or 'none') + '.', '',
-        'Per run: share of samples saturated / with the sign condition (45) violated:', '']
-    for key in sorted(by, key=lambda k: (-k[0], -k[1], k[2])):
-        r = by[key]
-        lines.append(f'- {r.spec.label}: {100 * r.saturated_share:.0f} % / '
-                     f'{100 * r.sign_violated_share:.0f} %, '
-                     f'{r.means.unsettled} of {len(r.steps)} steps not settled')
+    for prof in _profiles(runs):
+        by = {(r.spec.horizon, r.spec.control_weight, r.spec.output_unit): r for r in runs
+              if r.spec.profile == prof}
+        lines += [f'### Profile `{prof}`', '', '| Hp | criterion | r = 1e-2 | r = 1e-4 | r = 0 |',
+                  '|---|---|---|---|---|']
+        for hp in (30, 15, 3):
+            for c, name in enumerate(names):
+                cells = []
+                for r in (1e-2, 1e-4, 0.0):
+                    parts = []
+                    for unit in ('m', 'mm'):
+                        run = by.get((hp, r, unit)) or (by.get((hp, r, 'm')) if r == 0.0
+                                                        else None)
+                        if run is None:
+                            continue
+                        value = (run.means.MO, run.means.MST, run.means.MSSE, run.means.MOS)[c]
+                        parts.append('n.a.' if run.unstable and c == 0 else fmt(value))
+                        if r == 0.0:
+                            break
+                    paper = ex.PAPER_TABLE2[(hp, r)]
+                    parts.append('n.a.' if paper is None else fmt(paper[c]))
+                    cell = ' / '.join(parts)
+                    key = (prof, f'A N=5 Hp={hp}')
+                    if r == 0.0 and c in (0, 2) and key in spread:
+                        low, high = spread[key][('MO', 'MSSE')[c // 2]]
+                        cell += f' (seeds: {fmt(low)}–{fmt(high)})'
+                    cells.append(cell)
+                lines.append(f'| {hp} | {name} | ' + ' | '.join(cells) + ' |')
+        lines += ['', 'Unstable runs (n.a.): ' + (', '.join(
+            r.spec.label for r in by.values() if r.unstable) or 'none') + '.', '',
+            'Per run: share of samples saturated / with the sign condition (45) violated:', '']
+        for key in sorted(by, key=lambda k: (-k[0], -k[1], k[2])):
+            r = by[key]
+            lines.append(f'- {r.spec.label}: {100 * r.saturated_share:.0f} % / '
+                         f'{100 * r.sign_violated_share:.0f} %, '
+                         f'{r.means.unsettled} of {len(r.steps)} steps not settled')
+        lines.append('')
+    return lines
+
+
+def _seed_spread(runs: list[ex.Result]) -> dict[tuple[str, str], dict[str, tuple[float, float]]]:
+    """Return {(profile, label): {criterion: (min, max) over the seeds}}."""
+    groups: dict[tuple[str, str], list[ex.Result]] = {}
+    for r in runs:
+        groups.setdefault((r.spec.profile, r.spec.label), []).append(r)
+    spread = {}
+    for key, members in groups.items():
+        values = {name: [getattr(m.means, name) for m in members]
+                  for name in ('MO', 'MST', 'MSSE', 'MOS')}
+        spread[key] = {name: (float(np.nanmin(v)) if np.isfinite(v).any() else math.nan,
+                              float(np.nanmax(v)) if np.isfinite(v).any() else math.nan)
+                       for name, v in values.items()}
+    return spread
+
+
+def worst(runs: list[ex.Result]) -> dict[str, float]:
+    """Return the worst value over the runs of each quantity the targets name."""
+    a53 = [r for r in runs if r.spec.label == 'A N=5 Hp=3']
+    rig_a = [r for r in runs if r.spec.label.startswith('A ')]
+    rig_b = [r for r in runs if r.spec.label.startswith('B ')]
+
+    def most(members: list[ex.Result], value: Callable[[ex.Result], float]) -> float:
+        values = [value(m) for m in members]
+        return max(values) if values else math.nan
+
+    def mst(r: ex.Result) -> float:
+        return math.inf if r.means.unsettled or math.isnan(r.means.MST) else r.means.MST
+
+    return {'unstable runs': float(sum(r.unstable for r in runs)),
+            'A53 MO': most(a53, lambda r: r.means.MO), 'A53 MST': most(a53, mst),
+            'A53 MSSE': most(a53, lambda r: r.means.MSSE),
+            'A53 MOS': most(a53, lambda r: r.means.MOS),
+            'A53 saturated %': most(a53, lambda r: 100 * r.saturated_share),
+            'A MSSE': most(rig_a, lambda r: r.means.MSSE), 'A MST': most(rig_a, mst),
+            'B MSSE': most(rig_b, lambda r: r.means.MSSE)}
+
+
+def _robustness(results: list[ex.Result]) -> list[str]:
+    runs = _of(results, 'robustness')
+    if not runs:
+        return []
+    seeds = sorted({r.spec.seed for r in runs})
+    lines = ['## Robustness: the grid under both profiles', '',
+             f'The grid of issue 8 on the full protocol for sensor seeds '
+             f'{", ".join(map(str, seeds))}: rig A x N in {{2, 5}} x Hp in {{3, 15, 30}} '
+             '(DF-RLS 0.5), rig A x N in {2, 5} x Hp = 3 with exponential forgetting 0.99, '
+             'rig B x N in {2, 5} x Hp = 3 (its protocol scaled by 0.5 and shifted by '
+             '-0.95 mm). r = 0. Hp counts model periods (1 ms in `paper`, 10 ms in `robust`).',
+             '', '### Targets (worst over the grid and the seeds)', '',
+             '| target | ' + ' | '.join(f'`{p}`' for p in _profiles(runs)) + ' |',
+             '|---|' + '---|' * len(_profiles(runs))]
+    worst_of = {p: worst([r for r in runs if r.spec.profile == p]) for p in _profiles(runs)}
+    for text, key, test in TARGETS:
+        cells = []
+        for p in _profiles(runs):
+            value = worst_of[p][key]
+            shown = 'not settled' if value == math.inf else fmt(value, 2)
+            cells.append(f'{shown} {"met" if test(value) else "**not met**"}')
+        lines.append(f'| {text} | ' + ' | '.join(cells) + ' |')
+    lines += ['', 'Chatter: switches between the two limits per second (consecutive samples at '
+              'a limit that are at different limits), and the standard deviation of the '
+              'command over the second half of each step (mean over the steps).', '']
+    for p in _profiles(runs):
+        lines += [f'### Profile `{p}`', '',
+                  '| run | seed | MO % | MST s | MSSE % | MOS % | unstable | saturated % | '
+                  'sign (45) violated % | switches/s | command std V | projections |',
+                  '|---|---|---|---|---|---|---|---|---|---|---|---|']
+        for r in sorted((r for r in runs if r.spec.profile == p),
+                        key=lambda r: (r.spec.label, r.spec.seed)):
+            lines.append(f'| {r.spec.label} | {r.spec.seed} | {_criteria(r)} | '
+                         f'{100 * r.saturated_share:.0f} | {100 * r.sign_violated_share:.0f} | '
+                         f'{_chatter(r)} | {r.projections} |')
+        lines.append('')
+    return lines
+
+
+def _levers(results: list[ex.Result]) -> list[str]:
+    runs = _of(results, 'levers')
+    if not runs:
+        return []
+    lines = ['## Levers: the robust profile with one measure taken away', '',
+             'The robustness grid at seed 0, each row the robust profile with one measure '
+             'removed or changed. Worst over the grid; "A N=5 Hp=3" is the target '
+             'configuration.', '',
+             '| variant | unstable of 10 | A N=5 Hp=3: MO / MST / MSSE / MOS, saturated % | '
+             'worst MSSE rig A % | worst MST rig A s | worst MSSE rig B % | saturated % '
+             '(range) | switches/s (max) |', '|---|---|---|---|---|---|---|---|']
+    variants: list[str] = []
+    for r in runs:
+        if r.spec.variant not in variants:
+            variants.append(r.spec.variant)
+    for variant in variants:
+        members = [r for r in runs if r.spec.variant == variant]
+        w = worst(members)
+        a53 = next((r for r in members if r.spec.label == 'A N=5 Hp=3'), None)
+        target = (f'{fmt(a53.means.MO, 2)} / {fmt(a53.means.MST, 2)} / {fmt(a53.means.MSSE, 2)}'
+                  f' / {fmt(a53.means.MOS, 2)}, {100 * a53.saturated_share:.0f}' if a53 else '–')
+        saturation = [100 * r.saturated_share for r in members]
+        switches = max(r.chatter.switches_per_second for r in members if r.chatter)
+        lines.append(f'| {variant} | {int(w["unstable runs"])} | {target} | '
+                     f'{fmt(w["A MSSE"], 2)} | '
+                     f'{"not settled" if w["A MST"] == math.inf else fmt(w["A MST"], 1)} | '
+                     f'{fmt(w["B MSSE"], 2)} | {min(saturation):.0f}–{max(saturation):.0f} | '
+                     f'{switches:.1f} |')
     return lines + ['']
 
 
 def _simple(results: list[ex.Result], experiment: str, title: str,
             extra: list[str] | None = None) -> list[str]:
-    chosen = [r for r in results if r.spec.experiment == experiment]
+    chosen = _of(results, experiment)
     if not chosen:
         return []
-    lines = [f'## {title}', '', '| run | MO % | MST s | MSSE % | MOS % | unstable | '
-             'saturated % | sign (45) violated % | identification error variance m² | '
-             'peak abs(c) | bursts s | P overflows |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|']
+    lines = [f'## {title}', '', '| run | profile | MO % | MST s | MSSE % | MOS % | unstable | '
+             'saturated % | sign (45) violated % | switches/s | command std V | '
+             'identification error variance m² | peak abs(c) | bursts s | P overflows | '
+             'projections |', '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in chosen:
-        lines.append(f'| {r.spec.label} | {_criteria(r)} | {100 * r.saturated_share:.0f} | '
-                     f'{100 * r.sign_violated_share:.0f} | '
-                     f'{r.identification_error_variance:.2e} | {fmt(r.peak_weight, 4)} | '
-                     f'{fmt(r.burst_seconds, 2)} | {r.identifier_resets} |')
+        prof = '–' if r.spec.controller == 'pi' else f'`{r.spec.profile}`'
+        lines.append(f'| {r.spec.label} | {prof} | {_criteria(r)} | '
+                     f'{100 * r.saturated_share:.0f} | {100 * r.sign_violated_share:.0f} | '
+                     f'{_chatter(r)} | {r.identification_error_variance:.2e} | '
+                     f'{fmt(r.peak_weight, 4)} | {fmt(r.burst_seconds, 2)} | '
+                     f'{r.identifier_resets} | {r.projections} |')
     return lines + [''] + (extra or [])
+
+
+FIGURES = {
+    'fig8_horizon.png': ('table2', 'Hp = 3 against Hp = 30, r = 0 (cf. Fig. 8)'),
+    'fig5_7_order.png': ('order', 'N = 2 against N = 5, Hp = 3 (cf. Figs. 5-7)'),
+    'fig9_10_disturbance.png': ('disturbance', 'air blown at 130-150 s (cf. Figs. 9-10)'),
+    'fig11_identification.png': ('identification', 'DF-RLS against exponential 0.99 '
+                                                   '(cf. Fig. 11)'),
+    'fig14_antagonistic.png': ('antagonistic', 'rig B, N = 2, Hp = 3 (cf. Fig. 14)'),
+    'baseline.png': ('baseline', 'PI with anti-windup against the adaptive controller'),
+}
 
 
 def _figures(results: list[ex.Result], folder: Path) -> dict[str, Path]:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    folder.mkdir(parents=True, exist_ok=True)
-    groups = {
-        'fig8_horizon.png': ('table2', 'Hp = 3 against Hp = 30, r = 0 (cf. Fig. 8)'),
-        'fig5_7_order.png': ('order', 'N = 2 against N = 5, Hp = 3 (cf. Figs. 5-7)'),
-        'fig9_10_disturbance.png': ('disturbance', 'air blown at 130-150 s (cf. Figs. 9-10)'),
-        'fig11_identification.png': ('identification', 'DF-RLS against exponential 0.99 '
-                                                       '(cf. Fig. 11)'),
-        'fig14_antagonistic.png': ('antagonistic', 'rig B, N = 2, Hp = 3 (cf. Fig. 14)'),
-        'baseline.png': ('baseline', 'PI with anti-windup against the adaptive controller'),
-    }
     written = {}
-    for name, (experiment, title) in groups.items():
-        runs = [r for r in results if r.spec.experiment == experiment and r.signals]
-        if not runs:
-            continue
-        rows = 3 if any('weights' in r.signals for r in runs) else 2
-        figure, axes = plt.subplots(rows, 1, figsize=(10, 2.6 * rows + 0.6), sharex=True)
-        for r in runs:
-            s = r.signals
-            axes[0].plot(s['time'], s['output'] * 1e3, lw=0.7, label=r.spec.label)
-            axes[1].plot(s['time'], s['command'], lw=0.3, label=r.spec.label)
-            if rows == 3 and 'weights' in s:
-                axes[2].plot(s['time'], s['weights'], lw=0.6)
-        axes[0].plot(runs[0].signals['time'], runs[0].signals['reference'] * 1e3, 'k--', lw=0.8,
-                     label='reference')
-        axes[0].set(ylabel='displacement (mm)', title=title)
-        axes[0].legend(fontsize=8, loc='upper right')
-        axes[1].set(ylabel='command (V)')
-        if rows == 3:
-            axes[2].set(ylabel='weights')
-        axes[-1].set(xlabel='time (s)')
-        for axis in axes:
-            axis.grid(alpha=0.3)
-        figure.tight_layout()
-        path = folder / name
-        figure.savefig(path, dpi=100)
-        plt.close(figure)
-        written[name] = path
+    for prof in _profiles(results):
+        out = folder / prof
+        for name, (experiment, title) in FIGURES.items():
+            runs = [r for r in results if r.spec.experiment == experiment and r.signals
+                    and (r.spec.profile == prof or r.spec.controller == 'pi')]
+            if not runs:
+                continue
+            out.mkdir(parents=True, exist_ok=True)
+            rows = 3 if any('weights' in r.signals for r in runs) else 2
+            figure, axes = plt.subplots(rows, 1, figsize=(10, 2.6 * rows + 0.6), sharex=True)
+            for r in runs:
+                s = r.signals
+                axes[0].plot(s['time'], s['output'] * 1e3, lw=0.7, label=r.spec.label)
+                axes[1].plot(s['time'], s['command'], lw=0.3, label=r.spec.label)
+                if rows == 3 and 'weights' in s:
+                    axes[2].plot(s['time'], s['weights'], lw=0.6)
+            axes[0].plot(runs[0].signals['time'], runs[0].signals['reference'] * 1e3, 'k--',
+                         lw=0.8, label='reference')
+            axes[0].set(ylabel='displacement (mm)', title=f'{title}, profile {prof}')
+            axes[0].legend(fontsize=8, loc='upper right')
+            axes[1].set(ylabel='command (V)')
+            if rows == 3:
+                axes[2].set(ylabel='weights')
+            axes[-1].set(xlabel='time (s)')
+            for axis in axes:
+                axis.grid(alpha=0.3)
+            figure.tight_layout()
+            path = out / name
+            figure.savefig(path, dpi=100)
+            plt.close(figure)
+            written[f'{prof}/{name}'] = path
     return written
+
+
+def _profile_table(results: list[ex.Result]) -> list[str]:
+    """Describe the two profiles and the tuned settings of each rig the robust runs used."""
+    rigs = sorted({r.spec.rig for r in results if r.spec.profile == 'robust'
+                   and r.spec.controller != 'pi'})
+    if not rigs:
+        return []
+    paper, robust = profile('paper'), profile('robust')
+    fields = ('pole', 'pole_time_constant', 'model_period', 'average_output', 'static_gain',
+              'projection', 'projection_floor', 'static_gain_floor', 'leakage')
+    lines = ['## Profiles', '', '| setting | `paper` | `robust` |', '|---|---|---|']
+    for name in fields:
+        lines.append(f'| `{name}` | {getattr(paper, name)!r} | {getattr(robust, name)!r} |')
+    lines += ['', 'The robust runs take the rig-dependent settings from `tune` (an open-loop step '
+              'of the rig; README, "Profiles"):', '']
+    for rig in rigs:
+        tuned = ex.tuned_settings(ex.load_rig(rig))
+        values = ', '.join(f'`{k}` = {v:g}' for k, v in tuned.items())
+        lines.append(f'- {Path(rig).stem}: {values}')
+    return lines + ['']
 
 
 def write_report(path: Path, results: list[ex.Result], elapsed: float,
                  tuning: dict[str, float] | None, pi: tuple[float, float] | None,
-                 duration: float | None) -> list[Path]:
+                 duration: float | None, processes: int = 2) -> list[Path]:
     """Write the markdown report and its figures; return the files written."""
     path.parent.mkdir(parents=True, exist_ok=True)
     figures = _figures(results, path.parent / 'figures')
@@ -146,17 +328,24 @@ def write_report(path: Path, results: list[ex.Result], elapsed: float,
     lines = ["# Results: the paper's experiments on the simulated rigs", '',
              f'Written by `sweep` on {date.today():%Y-%m-%d}: {len(results)} runs of '
              f'{protocol}, at 1 kHz, offline with the same core code as the nodes, in '
-             f'{elapsed:.1f} s of wall time on {2} processes ({runs_time:.1f} s of runs). '
-             'Criteria: README, "Criteria". Sensor noise seed 0.', '']
+             f'{elapsed:.1f} s of wall time on {processes} processes ({runs_time:.1f} s of '
+             'runs). Criteria: README, "Criteria". Sensor noise seed 0 unless a table says '
+             'otherwise. Two controller profiles: `paper` (the article literally) and '
+             '`robust` (the default; README, "Profiles").', '']
+    lines += _profile_table(results)
+    lines += _robustness(results)
+    lines += _levers(results)
     lines += _table2(results)
-    order = [r for r in results if r.spec.experiment == 'order']
     extra = []
-    if len(order) == 2 and all(r.signals for r in order):
-        a, b = order
-        difference = float(np.sqrt(np.mean((a.signals['output'] - b.signals['output']) ** 2)))
-        extra = [f'RMS difference between the two outputs: {difference * 1e3:.3f} mm. '
-                 f'Final weights: {a.spec.label} {np.round(a.final_weights, 6).tolist()}, '
-                 f'{b.spec.label} {np.round(b.final_weights, 6).tolist()}.', '']
+    for prof in _profiles(results):
+        order = [r for r in _of(results, 'order') if r.spec.profile == prof]
+        if len(order) == 2 and all(r.signals for r in order):
+            a, b = order
+            difference = float(np.sqrt(np.mean((a.signals['output'] - b.signals['output']) ** 2)))
+            extra += [f'`{prof}`: RMS difference between the two outputs: '
+                      f'{difference * 1e3:.3f} mm. Final weights: {a.spec.label} '
+                      f'{np.round(a.final_weights, 6).tolist()}, {b.spec.label} '
+                      f'{np.round(b.final_weights, 6).tolist()}.', '']
     lines += _simple(results, 'order', 'Order of the Laguerre model (Figs. 5-7)', extra)
     lines += _simple(results, 'disturbance', 'Disturbance rejection (Figs. 9-10)')
     lines += _simple(results, 'identification', 'Identification algorithm (Fig. 11)', [
@@ -171,6 +360,7 @@ def write_report(path: Path, results: list[ex.Result], elapsed: float,
                  + f'; kp = {pi[0]:.4g} V/m, ti = {pi[1]:.4g} s, back-calculation tt = ti.', '']
     lines += _simple(results, 'baseline', 'Baseline: PI with back-calculation anti-windup',
                      extra)
+    lines += _simple(results, 'check', 'Check runs (test_results.py reruns them)')
     if figures:
         lines += ['## Figures', '']
         lines += [f'![{name}](figures/{name})' for name in figures] + ['']

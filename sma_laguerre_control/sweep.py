@@ -12,54 +12,127 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
 import json
 import multiprocessing
 from pathlib import Path
 import sys
 import time
+from typing import Any
 
 from . import analysis, experiments as ex
+from .loop import PROFILES
+from .plant.scenario import load_rig, ScenarioError
 from .report import fmt
 
-EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline')
+EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline',
+               'robustness', 'levers')
 R_VALUES = (1e-2, 1e-4, 0.0)
 HORIZONS = (30, 15, 3)
+PROFILE_NAMES = tuple(PROFILES)
+CHECK_DURATION = 20.0
+"""The check runs: rig A, N = 5, Hp = 3, this long (test_results.py reruns them)."""
+RIG_B_SHAPE = {'scale': 0.5, 'offset': -0.95e-3}
+"""Rig B's protocol: the variable steps scaled and shifted so that both wires work (paper 4.8)."""
 
 
-def specs(name: str, duration: float | None = None, pi: tuple[float, float] | None = None
-          ) -> list[ex.Spec]:
+@dataclass(frozen=True)
+class Rigs:
+    """The rigs the experiments run: rig A (a single wire) and rig B (an antagonistic pair)."""
+
+    a: str = 'single_wire'
+    b: str = 'antagonistic'
+
+
+def grid(rigs: Rigs) -> list[dict[str, Any]]:
+    """
+    Return the robustness grid's configurations (issue 8), as Spec keyword arguments.
+
+    Rig A x N in {2, 5} x Hp in {3, 15, 30} (DF-RLS), rig A x N in {2, 5} x Hp = 3 with
+    exponential forgetting (0.99), rig B x N in {2, 5} x Hp = 3.
+    """
+    configs: list[dict[str, Any]] = []
+    for n in (2, 5):
+        for hp in (3, 15, 30):
+            configs.append({'label': f'A N={n} Hp={hp}', 'rig': rigs.a, 'order': n, 'horizon': hp})
+    for n in (2, 5):
+        configs.append({'label': f'A N={n} Hp=3 exp', 'rig': rigs.a, 'order': n,
+                        'algorithm': 'exponential', 'forgetting': 0.99})
+    for n in (2, 5):
+        configs.append({'label': f'B N={n} Hp=3', 'rig': rigs.b, 'order': n, **RIG_B_SHAPE})
+    return configs
+
+
+LEVERS: dict[str, dict[str, Any]] = {
+    'robust (all measures)': {},
+    'without the projection': {'projection': 'none'},
+    'without the static-gain floor': {'static_gain_floor': None},
+    'without leakage': {'leakage': 0.0},
+    'without output averaging': {'average_output': False},
+    'model period 1 ms (the sample period)': {'model_period': None},
+    'model period 20 ms': {'model_period': 0.02},
+    'pole a = 0.9 (not from the time constant)': {'pole': 0.9, 'pole_time_constant': None},
+    "c0 = 1e-3 (the paper's, not the static-gain prior)": {'static_gain': None},
+    "the study's tau 4 s and 4.4 mm/V on both rigs (not tune's)": {
+        'pole_time_constant': 4.0, 'static_gain': 4.4e-3},
+}
+"""The robust profile with one measure taken away or changed at a time (``levers``)."""
+
+
+def specs(name: str, duration: float | None = None, pi: tuple[float, float] | None = None,
+          profiles: Sequence[str] = PROFILE_NAMES, seeds: Sequence[int] = (0, 1, 2),
+          rigs: Rigs = Rigs()) -> list[ex.Spec]:
     """Return the runs of one experiment."""
     d = {'duration': duration}
+    runs: list[ex.Spec] = []
     if name == 'table2':
-        runs = []
-        for unit in ('m', 'mm'):
-            for hp in HORIZONS:
-                for r in R_VALUES:
-                    if unit == 'mm' and r == 0.0:
-                        continue  # r = 0 does not depend on the unit
-                    keep = r == 0.0 and hp in (3, 30)
-                    runs.append(ex.Spec('table2', f'Hp={hp} r={r:g} [{unit}]', horizon=hp,
-                                        control_weight=r, output_unit=unit, keep_signals=keep,
-                                        **d))
+        for prof in profiles:
+            for unit in ('m', 'mm'):
+                for hp in HORIZONS:
+                    for r in R_VALUES:
+                        if unit == 'mm' and r == 0.0:
+                            continue  # r = 0 does not depend on the unit
+                        keep = r == 0.0 and hp in (3, 30)
+                        runs.append(ex.Spec('table2', f'Hp={hp} r={r:g} [{unit}]', rig=rigs.a,
+                                            horizon=hp, control_weight=r, output_unit=unit,
+                                            keep_signals=keep, profile=prof, **d))
         return runs
     if name == 'order':
-        return [ex.Spec('order', f'N={n}', order=n, keep_signals=True, **d) for n in (2, 5)]
+        return [ex.Spec('order', f'N={n}', rig=rigs.a, order=n, keep_signals=True, profile=prof,
+                        **d) for prof in profiles for n in (2, 5)]
     if name == 'disturbance':
-        return [ex.Spec('disturbance', label, control_weight=r, output_unit=unit,
-                        disturbances='air_blow', keep_signals=True, **d)
+        return [ex.Spec('disturbance', label, rig=rigs.a, control_weight=r, output_unit=unit,
+                        disturbances='air_blow', keep_signals=True, profile=prof, **d)
+                for prof in profiles
                 for label, r, unit in (('r=0', 0.0, 'm'), ('r=1e-4 [mm]', 1e-4, 'mm'),
                                        ('r=1e-4 [m]', 1e-4, 'm'))]
     if name == 'identification':
-        return [ex.Spec('identification', 'DF-RLS 0.5', order=2, keep_signals=True, **d),
-                ex.Spec('identification', 'exponential 0.99', order=2,
-                        algorithm='exponential', forgetting=0.99, keep_signals=True, **d)]
+        return [spec for prof in profiles for spec in (
+            ex.Spec('identification', 'DF-RLS 0.5', rig=rigs.a, order=2, keep_signals=True,
+                    profile=prof, **d),
+            ex.Spec('identification', 'exponential 0.99', rig=rigs.a, order=2,
+                    algorithm='exponential', forgetting=0.99, keep_signals=True, profile=prof,
+                    **d))]
     if name == 'antagonistic':
-        return [ex.Spec('antagonistic', 'rig B N=2 Hp=3 r=0', rig='antagonistic', order=2,
-                        scale=0.5, offset=-0.95e-3, keep_signals=True, **d)]
+        return [ex.Spec('antagonistic', 'rig B N=2 Hp=3 r=0', rig=rigs.b, order=2,
+                        keep_signals=True, profile=prof, **RIG_B_SHAPE, **d)
+                for prof in profiles]
     if name == 'baseline':
-        return [ex.Spec('baseline', 'PI (SIMC, back-calculation)', controller='pi', pi=pi,
-                        keep_signals=True, **d),
-                ex.Spec('baseline', 'adaptive (Table 1, Hp=3)', keep_signals=True, **d)]
+        return [ex.Spec('baseline', 'PI (SIMC, back-calculation)', rig=rigs.a, controller='pi',
+                        pi=pi, keep_signals=True, **d)] + [
+            ex.Spec('baseline', 'adaptive (Table 1, Hp=3)', rig=rigs.a, keep_signals=True,
+                    profile=prof, **d) for prof in profiles]
+    if name == 'robustness':
+        return [ex.Spec('robustness', config['label'], profile=prof, seed=seed, **d,
+                        **{k: v for k, v in config.items() if k != 'label'})
+                for prof in profiles for seed in seeds for config in grid(rigs)]
+    if name == 'levers':
+        return [ex.Spec('levers', config['label'], profile='robust', settings=dict(change),
+                        variant=variant, **d, **{k: v for k, v in config.items() if k != 'label'})
+                for variant, change in LEVERS.items() for config in grid(rigs)]
+    if name == 'check':
+        return [ex.Spec('check', f'A N=5 Hp=3, {CHECK_DURATION:g} s', rig=rigs.a, profile=prof,
+                        duration=CHECK_DURATION) for prof in profiles]
     raise ValueError(f'unknown experiment {name!r}; choose from {", ".join(EXPERIMENTS)}')
 
 
@@ -79,46 +152,79 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='markdown report; figures go beside it (default: %(default)s)')
     parser.add_argument('--duration', type=float, default=None, metavar='S',
                         help='shorten every run to S simulated seconds (default: the protocol)')
+    parser.add_argument('--profiles', nargs='+', choices=PROFILE_NAMES,
+                        default=list(PROFILE_NAMES), help='controller profiles (default: both)')
+    parser.add_argument('--seeds', type=int, default=3, metavar='K',
+                        help='sensor seeds 0..K-1 of the robustness grid (default: %(default)s)')
+    parser.add_argument('--rig', action='append', default=[], metavar='NAME_OR_FILE',
+                        help='a rig (sim/rigs name or file) in place of the shipped one of its '
+                             'kind; give it twice for both kinds')
     parser.add_argument('--processes', type=int, default=2, help='worker processes')
     return parser.parse_args(argv)
+
+
+def _rigs(names: Sequence[str]) -> Rigs:
+    """Return the rigs to run: the shipped ones, with those given in place of their kind."""
+    rigs = Rigs()
+    for name in names:
+        rig = load_rig(name)
+        rigs = replace(rigs, **{'b' if rig.kind == 'antagonistic' else 'a': str(rig.path)})
+    return rigs
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the experiments and write the report."""
     args = parse_args(argv)
-    chosen = args.experiments or list(EXPERIMENTS)
+    chosen = args.experiments or [*EXPERIMENTS, 'check']
     for name in chosen:
-        if name not in EXPERIMENTS:
+        if name not in (*EXPERIMENTS, 'check'):
             print(f'sweep: unknown experiment {name!r}; choose from {" ".join(EXPERIMENTS)}',
                   file=sys.stderr)
             return 2
+    bad_duration = args.duration is not None and not args.duration > 0.0
+    if args.seeds < 1 or args.processes < 1 or bad_duration:
+        print('sweep: --seeds and --processes must be >= 1 and --duration > 0', file=sys.stderr)
+        return 2
+    try:
+        rigs = _rigs(args.rig)
+    except ScenarioError as error:
+        print(f'sweep: {error}', file=sys.stderr)
+        return 2
     pi = None
     tuning = None
     if 'baseline' in chosen:
-        kp, ti, model = ex.pi_tuning()
+        kp, ti, model = ex.pi_tuning(rigs.a)
         pi, tuning = (kp, ti), model
-    runs = [s for name in chosen for s in specs(name, args.duration, pi)]
-    print(f'sweep: {len(runs)} runs of {", ".join(chosen)} on {args.processes} processes',
-          flush=True)
+    seeds = range(args.seeds)
+    runs = [s for name in chosen
+            for s in specs(name, args.duration, pi, args.profiles, seeds, rigs)]
+    print(f'sweep: {len(runs)} runs of {", ".join(chosen)} ({", ".join(args.profiles)}) on '
+          f'{args.processes} processes', flush=True)
     start = time.perf_counter()
     results: list[ex.Result | None] = [None] * len(runs)
     with multiprocessing.Pool(args.processes) as pool:
         for done, (index, result) in enumerate(pool.imap_unordered(_run, enumerate(runs))):
             results[index] = result
             m = result.means
-            print(f'[{done + 1}/{len(runs)}] {result.spec.experiment} {result.spec.label}: '
+            spec = result.spec
+            name = ' '.join(x for x in (spec.experiment, spec.variant, spec.label,
+                                        spec.profile if spec.controller != 'pi' else '',
+                                        f'seed {spec.seed}' if spec.seed else '') if x)
+            print(f'[{done + 1}/{len(runs)}] {name}: '
                   f'MO {fmt(m.MO)} MST {fmt(m.MST)} MSSE {fmt(m.MSSE)} MOS {fmt(m.MOS)}'
                   f'{" unstable" if result.unstable else ""} ({result.wall_seconds:.1f} s)',
                   flush=True)
     elapsed = time.perf_counter() - start
     print(f'sweep: {len(runs)} runs in {elapsed:.1f} s of wall time', flush=True)
+    done_results = [r for r in results if r is not None]
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        entries = analysis.json_safe([r.entry() for r in results])
-        args.json.write_text(json.dumps(entries, indent=2, allow_nan=False))
+        entries = analysis.json_safe([r.entry() for r in done_results])
+        args.json.write_text(json.dumps(entries, indent=2, allow_nan=False) + '\n')
         print(f'wrote {args.json}')
     from .report import write_report
-    written = write_report(args.report, results, elapsed, tuning, pi, args.duration)
+    written = write_report(args.report, done_results, elapsed, tuning, pi, args.duration,
+                           args.processes)
     for path in written:
         print(f'wrote {path}')
     return 0

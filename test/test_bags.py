@@ -105,7 +105,7 @@ def test_analyze_prints_writes_json_and_plots(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'missing: /voltage_command, /laguerre_weights' in out and 'means: MO' in out
     report = json.loads((tmp_path / 'c.json').read_text())
-    assert set(report) == {'steps', 'mean', 'missing'}
+    assert set(report) == {'steps', 'mean', 'chatter', 'missing'}
     assert set(report['mean']) == {'MO', 'MST', 'MSSE', 'MOS'}
     assert set(report['steps'][0]) == {'start_s', 'reference', 'overshoot_pct',
                                        'settling_time_s', 'steady_state_error_pct',
