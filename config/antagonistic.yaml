@@ -1,11 +1,18 @@
 # Rig B (antagonistic pair, paper 4.8): N = 2, Hp = 3, r = 0, a signed command split by sign.
+# Robust profile (README, "Profiles"). For the article's settings, add config/paper.yaml after
+# this file: --ros-args --params-file antagonistic.yaml --params-file paper.yaml
 /**:
   ros__parameters:
-    laguerre_pole: 0.9
-    laguerre_order: 2           # the paper's Fig. 14 uses a second-order filter
+    control_profile: robust
     sample_rate: 1000.0
-    model_input: voltage
     time_mode: realtime
+    laguerre_order: 2           # the paper's Fig. 14 uses a second-order filter
+    prediction_horizon: 3       # model periods
+    model_input: voltage
+    # Rig-dependent, from `tune --rig antagonistic` (an open-loop 3 V step on the right wire):
+    laguerre_time_constant: 7.7   # s
+    model_period: 0.01            # s
+    static_gain: 0.00054          # m/V
 
 plant:
   ros__parameters:
@@ -22,7 +29,6 @@ identifier:
 
 controller:
   ros__parameters:
-    prediction_horizon: 3
     control_weight: 0.0
     voltage_min: -3.0           # V: negative heats the left wire
     voltage_max: 3.0            # V: positive heats the right wire

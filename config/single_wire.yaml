@@ -1,13 +1,20 @@
-# Rig A (one wire under a dead weight) with the paper's Table 1 defaults.
+# Rig A (one wire under a dead weight), robust profile (README, "Profiles").
 # Values shared by several nodes are set once, for every node, under /**.
 # Doubles are written with a decimal point: ROS refuses an integer for a double parameter.
+# For the article's Table 1 settings, add config/paper.yaml after this file:
+#   --ros-args --params-file single_wire.yaml --params-file paper.yaml
 /**:
   ros__parameters:
-    laguerre_pole: 0.9          # a (Table 1)
-    laguerre_order: 5           # N
+    control_profile: robust     # 'robust' or 'paper'
     sample_rate: 1000.0         # Hz (paper: 1 kHz)
-    model_input: voltage        # 'voltage' or 'squared' (README, "Model input")
     time_mode: realtime         # 'realtime' or 'lockstep' (make demo uses lockstep)
+    laguerre_order: 5           # N
+    prediction_horizon: 3       # Hp, model periods
+    model_input: voltage        # 'voltage' or 'squared'
+    # Rig-dependent, from `tune --rig single_wire` (an open-loop 3 V step of the rig):
+    laguerre_time_constant: 5.0   # s: dead time + time constant of the step
+    model_period: 0.01            # s
+    static_gain: 0.0014           # m/V: the step's stroke per volt
 
 plant:
   ros__parameters:
@@ -24,7 +31,6 @@ identifier:
 
 controller:
   ros__parameters:
-    prediction_horizon: 3       # Hp, samples
     control_weight: 0.0         # r
     voltage_min: 0.0            # V
     voltage_max: 3.0            # V

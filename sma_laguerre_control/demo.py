@@ -5,6 +5,11 @@ Starts the nodes as separate processes on an isolated ROS domain with localhost-
 discovery (recorder, identifier, controller, [antagonistic_split,] reference_generator,
 plant), runs the protocol in lockstep, records a bag under runs/, stops everything with
 SIGINT, then reads the bag back and prints the tracking per step.
+
+``--profile`` robust (the default) or paper (the article's settings: config/paper.yaml after
+the rig's file). ``--rig`` a shipped rig (single_wire, antagonistic) or any rig file: its kind
+picks the graph and config/<kind>.yaml, the plant runs the file, and with the robust profile
+the rig-dependent settings are ``tune``'s for it.
 """
 
 from __future__ import annotations
@@ -19,14 +24,18 @@ import time
 
 from . import analyze
 from .graph import Graph, RIG_NODES
-from .plant.scenario import load_reference
+from .plant.scenario import load_reference, load_rig, ScenarioError
+from .tuning import tune_rig
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
     parser = argparse.ArgumentParser(prog='demo', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--rig', choices=sorted(RIG_NODES), default='single_wire')
+    parser.add_argument('--rig', default='single_wire', metavar='NAME_OR_FILE',
+                        help='a rig in sim/rigs (single_wire, antagonistic) or a rig file')
+    parser.add_argument('--profile', choices=('robust', 'paper'), default='robust',
+                        help='controller profile (default: %(default)s)')
     parser.add_argument('--duration', type=float, default=None, metavar='S',
                         help='simulated seconds (default: the whole protocol)')
     parser.add_argument('--runs', type=Path, default=Path('runs'), help='output folder')
@@ -39,22 +48,42 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo and print the tracking result."""
     args = parse_args(argv)
+    try:
+        rig = load_rig(args.rig)
+    except ScenarioError as error:
+        print(f'demo: {error}', file=sys.stderr)
+        return 2
     duration = args.duration or load_reference('variable_steps').duration
-    run = args.runs / f'demo_{args.rig}_{datetime.now():%Y%m%d_%H%M%S}'
+    run = args.runs / f'demo_{rig.name}_{args.profile}_{datetime.now():%Y%m%d_%H%M%S}'
     bag = run / 'bag'
-    print(f'demo: rig {args.rig}, {duration:g} s of the variable step protocol in lockstep, '
-          f'ROS domain {args.domain_id} (localhost only); logs and bag in {run}', flush=True)
-    lockstep = {'time_mode': 'lockstep'}
+    print(f'demo: rig {rig.name} ({rig.path}), {args.profile} profile, {duration:g} s of the '
+          f'variable step protocol in lockstep, ROS domain {args.domain_id} (localhost only); '
+          f'logs and bag in {run}', flush=True)
+    shared = {'time_mode': 'lockstep'}
+    files = [Graph.config(rig.kind)]
+    model_args = ['--profile', args.profile]  # analyze's identification error needs the model
+    if args.profile == 'paper':
+        files.append(Graph.config('paper'))
+    else:
+        _model, recommendation = tune_rig(rig)
+        tuned = recommendation.settings()
+        model_args += ['--pole-time-constant', repr(tuned['pole_time_constant']),
+                       '--model-period', repr(tuned['model_period'])]
+        if rig.path.resolve() != load_rig(rig.kind).path.resolve():  # config/ has the shipped
+            shared.update(laguerre_time_constant=tuned['pole_time_constant'],
+                          model_period=tuned['model_period'], static_gain=tuned['static_gain'])
+            print('demo: tuned for this rig: '
+                  + ', '.join(f'{k} {v:g}' for k, v in tuned.items()))
     listeners = 4  # joint_states subscribers: recorder, identifier, controller, reference
     start = time.monotonic()
-    with Graph(args.domain_id, Graph.config(args.rig), log_dir=run / 'logs') as graph:
-        for name in RIG_NODES[args.rig]:
-            params = dict(lockstep)
+    with Graph(args.domain_id, files, log_dir=run / 'logs') as graph:
+        for name in RIG_NODES[rig.kind]:
+            params = dict(shared)
             if name == 'recorder':
                 params.update(output=str(bag), use_sim_time=True)
             elif name == 'plant':
-                params.update(duration=float(duration), wait_for_subscribers=listeners,
-                              start_delay=0.5)
+                params.update(rig=str(rig.path), duration=float(duration),
+                              wait_for_subscribers=listeners, start_delay=0.5)
             graph.start(name, params)
         last = start
         while graph.processes['plant'].poll() is None:
@@ -76,7 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(graph.failures(codes), file=sys.stderr)
         return 1
     print(f'analyze {bag}:', flush=True)
-    return analyze.main([str(bag)])
+    return analyze.main([str(bag), *model_args])
 
 
 if __name__ == '__main__':

@@ -17,6 +17,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from typing import Any, IO
 
@@ -41,17 +42,6 @@ def executable(name: str) -> str:
     return found
 
 
-def ros_value(value: Any) -> str:
-    """Format a parameter value for ``-p name:=value`` (doubles keep their decimal point)."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return '[' + ','.join(ros_value(v) for v in value) + ']'
-    return str(value)
-
-
 def isolated_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
     """Return an environment with its own ROS domain and localhost-only discovery."""
     env = dict(os.environ if base is None else base)
@@ -70,36 +60,68 @@ class Graph:
     domain_id:
         The ROS domain of the graph (0-101 or 215-232 with Fast DDS's default ports).
     params_file:
-        A parameter file for every node (e.g. config/single_wire.yaml), or None.
+        A parameter file for every node (e.g. config/single_wire.yaml), several (applied in
+        order, a later one overriding: e.g. the rig's, then config/paper.yaml), or None.
     log_dir:
         Where each process's output goes (``<name>.log``); None: discarded.
 
     """
 
-    def __init__(self, domain_id: int, params_file: str | os.PathLike[str] | None = None,
-                 log_dir: str | os.PathLike[str] | None = None) -> None:
+    def __init__(self, domain_id: int,
+                 params_file: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
+                 | None = None, log_dir: str | os.PathLike[str] | None = None) -> None:
         self.env = isolated_environment(domain_id)
-        self.params_file = params_file
+        if params_file is None:
+            self.params_files: list[str] = []
+        elif isinstance(params_file, (str, os.PathLike)):
+            self.params_files = [os.fspath(params_file)]
+        else:
+            self.params_files = [os.fspath(path) for path in params_file]
         self.log_dir = Path(log_dir) if log_dir else None
         self.processes: dict[str, subprocess.Popen] = {}
         self._logs: list[IO[bytes]] = []
+        self._scratch: tempfile.TemporaryDirectory | None = None
 
     @staticmethod
     def config(rig: str) -> Path:
-        """Return the packaged parameter file of a rig (config/<rig>.yaml)."""
+        """Return a packaged parameter file (config/<name>.yaml: a rig's, or 'paper')."""
         return package_directory('config', f'{rig}.yaml') / f'{rig}.yaml'
 
     def command(self, name: str, params: Mapping[str, Any] | None = None,
-                node_name: str | None = None) -> list[str]:
-        """Return the command line of one node."""
+                node_name: str | None = None, label: str | None = None) -> list[str]:
+        """
+        Return the command line of one node.
+
+        The overrides go into a parameter file of their own, for this node by name, given
+        after the others. A ``-p`` override applies to every node (``/**``), and rclpy lets a
+        node's own entry in a file win over it, so ``-p scale:=1.0`` would lose to the
+        ``reference_generator: scale: 0.5`` of config/antagonistic.yaml.
+        """
         command = [executable(name), '--ros-args']
-        if self.params_file:
-            command += ['--params-file', str(self.params_file)]
-        for key, value in (params or {}).items():
-            command += ['-p', f'{key}:={ros_value(value)}']
+        for path in self.params_files:
+            command += ['--params-file', path]
+        if params:
+            command += ['--params-file', str(self._overrides(label or name, node_name or name,
+                                                             params))]
         if node_name:
             command += ['-r', f'__node:={node_name}']
         return command
+
+    def _overrides(self, label: str, node_name: str, params: Mapping[str, Any]) -> Path:
+        """Write a node's overrides as a parameter file; return its path."""
+        import yaml
+        if self.log_dir is not None:
+            folder = self.log_dir
+        else:
+            if self._scratch is None:
+                self._scratch = tempfile.TemporaryDirectory(prefix='sma_graph_')
+            folder = Path(self._scratch.name)
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f'{label}.params.yaml'
+        values = {key: list(value) if isinstance(value, tuple) else value
+                  for key, value in params.items()}
+        path.write_text(yaml.safe_dump({node_name: {'ros__parameters': values}}))
+        return path
 
     def start(self, name: str, params: Mapping[str, Any] | None = None,
               label: str | None = None) -> subprocess.Popen:
@@ -111,8 +133,8 @@ class Graph:
             self._logs.append(out)
         else:
             out = subprocess.DEVNULL
-        process = subprocess.Popen(self.command(name, params), env=self.env, stdout=out,
-                                   stderr=subprocess.STDOUT)
+        process = subprocess.Popen(self.command(name, params, label=label), env=self.env,
+                                   stdout=out, stderr=subprocess.STDOUT)
         self.processes[label] = process
         return process
 
@@ -160,6 +182,9 @@ class Graph:
             self.stop(running)
         for log in self._logs:
             log.close()
+        if self._scratch is not None:
+            self._scratch.cleanup()
+            self._scratch = None
 
     def __enter__(self) -> 'Graph':
         return self

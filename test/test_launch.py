@@ -11,8 +11,11 @@ LAUNCH = Path(__file__).resolve().parents[1] / 'launch'
 
 
 @pytest.mark.parametrize('rig', sorted(RIG_NODES))
-def test_launch_file_starts_the_rig_graph(rig, monkeypatch):
+@pytest.mark.parametrize('profile', ['robust', 'paper'])
+def test_launch_file_starts_the_rig_graph(rig, profile, monkeypatch):
     pytest.importorskip('launch_ros', reason='launch_ros is not installed (no ROS here)')
+    from launch import LaunchContext
+    from launch.actions import OpaqueFunction
     from launch_ros.actions import Node
     import ament_index_python.packages as index
     monkeypatch.setattr(index, 'get_package_share_directory',
@@ -21,5 +24,8 @@ def test_launch_file_starts_the_rig_graph(rig, monkeypatch):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     description = module.generate_launch_description()
-    nodes = [a for a in description.entities if isinstance(a, Node)]
+    context = LaunchContext()
+    context.launch_configurations.update(time_mode='realtime', control_profile=profile)
+    nodes = [action for entity in description.entities if isinstance(entity, OpaqueFunction)
+             for action in entity.execute(context) if isinstance(action, Node)]
     assert len(nodes) == len(RIG_NODES[rig])

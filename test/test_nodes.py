@@ -123,7 +123,8 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
     assert (tmp_path / 'plots' / 'identification_error.png').exists()
 
 
-def test_rig_b_graph_splits_the_command_by_sign(tmp_path):
+def test_rig_b_graph_splits_the_command_by_sign_and_tracks_both_ways(tmp_path):
+    """Rig B (robust profile, config/): +0.5 mm then -0.5 mm, each reached within 10 s."""
     domain = 112
     bag = tmp_path / 'bag'
     with Graph(domain, Graph.config('antagonistic'), log_dir=tmp_path / 'logs') as graph:
@@ -132,38 +133,58 @@ def test_rig_b_graph_splits_the_command_by_sign(tmp_path):
                           'topics': ['joint_states', 'voltage_command', 'voltage_left',
                                      'voltage_right', 'reference']}),
             ('identifier', {}), ('controller', {}), ('antagonistic_split', {}),
-            ('reference_generator', {'levels': [0.5e-3, -0.5e-3], 'step_duration': 5.0}),
-        ], {'duration': 10.0}, listeners=4, wall_limit=240.0)
+            ('reference_generator', {'levels': [0.5e-3, -0.5e-3], 'step_duration': 10.0,
+                                     'scale': 1.0, 'offset': 0.0}),
+        ], {'duration': 20.0}, listeners=4, wall_limit=300.0)
     from rosbags.highlevel import AnyReader
     with AnyReader([bag]) as reader:
         series = {}
         for connection, _, raw in reader.messages():
             message = reader.deserialize(raw, connection.msgtype)
-            value = message.effort[0] if connection.topic == '/joint_states' else message.data
+            if connection.topic == '/joint_states':
+                series.setdefault('y', []).append(message.position[0])
+                value = message.effort[0]
+            else:
+                value = message.data
             series.setdefault(connection.topic, []).append(value)
     command, left, right = (np.array(series[t]) for t in
                             ('/voltage_command', '/voltage_left', '/voltage_right'))
-    assert command.size == left.size == right.size == 10_001
+    assert command.size == left.size == right.size == 20_001
     np.testing.assert_array_equal(left, np.where(command < 0.0, -command, 0.0))
     np.testing.assert_array_equal(right, np.where(command > 0.0, command, 0.0))
     assert np.all((command >= -3.0) & (command <= 3.0))
     assert (command < 0.0).any() and (command > 0.0).any()  # both wires were driven
     effort = np.array(series['/joint_states'])
     assert np.all(np.abs(effort) <= 3.0)
+    y = np.array(series['y'])
+    assert np.mean(y[9000:10000]) == pytest.approx(0.5e-3, rel=0.05)  # the right wire pulled
+    assert np.mean(y[19000:20000]) == pytest.approx(-0.5e-3, rel=0.05)  # then the left one
+
+
+def lockstep_steps(graph, bag):
+    """Run the 3 s staircase of the lockstep tests in a graph; return the bag's signals."""
+    lockstep_run(graph, [
+        ('recorder', {'output': str(bag), 'use_sim_time': True}),
+        ('identifier', {}), ('controller', {}),
+        ('reference_generator', {'levels': [1e-3, 3e-3, 2e-3], 'step_duration': 1.0}),
+    ], {'duration': 3.0}, listeners=4, wall_limit=240.0)
+    return analysis.read_bag(bag)
+
+
+def offline_steps(settings):
+    """Return the offline closed loop's run of the same staircase on rig A."""
+    from sma_laguerre_control.experiments import make_plant, Spec
+    from sma_laguerre_control.loop import ClosedLoop
+    reference = np.repeat([1e-3, 3e-3, 2e-3], 1000)
+    return ClosedLoop(settings, 1e-3).run(make_plant(Spec('graph', 'graph')), reference)
 
 
 def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path):
     """Two lockstep runs of the same steps give the same samples as each other and offline."""
     runs = []
     for run in range(2):
-        bag = tmp_path / f'bag{run}'
         with Graph(116, Graph.config('single_wire'), log_dir=tmp_path / f'logs{run}') as graph:
-            lockstep_run(graph, [
-                ('recorder', {'output': str(bag), 'use_sim_time': True}),
-                ('identifier', {}), ('controller', {}),
-                ('reference_generator', {'levels': [1e-3, 3e-3, 2e-3], 'step_duration': 1.0}),
-            ], {'duration': 3.0}, listeners=4, wall_limit=240.0)
-        runs.append(analysis.read_bag(bag))
+            runs.append(lockstep_steps(graph, tmp_path / f'bag{run}'))
     first, second = runs
     assert first.time.size == second.time.size == 3001
     np.testing.assert_array_equal(first.output, second.output)
@@ -175,13 +196,27 @@ def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path
     # the controller waited for each sample's stamped reference instead of timing out
     stale = diagnostic_values(tmp_path / 'bag0', 'controller', 'stale references')
     assert stale and set(stale) == {'0'}
-    # and the graph computes what the offline closed loop computes, sample for sample
-    from sma_laguerre_control.experiments import make_plant, Spec
-    from sma_laguerre_control.loop import ClosedLoop, LoopSettings
-    reference = np.repeat([1e-3, 3e-3, 2e-3], 1000)
-    offline = ClosedLoop(LoopSettings(), 1e-3).run(make_plant(Spec('graph', 'graph')), reference)
+    # and the graph (robust profile, config/) computes what the offline loop computes
+    from sma_laguerre_control.loop import LoopSettings
+    offline = offline_steps(LoopSettings())
     np.testing.assert_array_equal(first.output[:3000], offline.output)
-    np.testing.assert_array_equal(first.reference[:3000], reference)
+    np.testing.assert_array_equal(first.applied[1:], offline.command)
+    np.testing.assert_array_equal(first.weights[:3000], offline.weights)
+    projected = [int(v) for v in diagnostic_values(tmp_path / 'bag0', 'identifier',
+                                                   'projections')]
+    assert projected and projected[-1] > 0  # the projection worked, and it is reported
+
+
+def test_the_paper_profile_graph_is_the_offline_paper_loop(tmp_path):
+    """config/paper.yaml after the rig's file gives the article's settings, to the bit."""
+    from sma_laguerre_control.loop import profile
+    files = [Graph.config('single_wire'), Graph.config('paper')]
+    with Graph(118, files, log_dir=tmp_path / 'logs') as graph:
+        signals = lockstep_steps(graph, tmp_path / 'bag')
+    offline = offline_steps(profile('paper'))
+    np.testing.assert_array_equal(signals.output[:3000], offline.output)
+    np.testing.assert_array_equal(signals.applied[1:], offline.command)
+    assert np.unique(np.diff(np.nonzero(np.diff(signals.applied))[0])).min() == 1  # every sample
 
 
 def test_lockstep_goes_on_when_the_reference_generator_dies(tmp_path):
@@ -245,11 +280,17 @@ def test_bad_parameters_are_refused_with_a_reason(tmp_path):
         future = client.call_async(GetParameters.Request(names=['prediction_horizon']))
         assert spin(10.0, future.done)
         assert future.result().values[0].integer_value == 15
-    done = subprocess.run([executable('controller'), '--ros-args', '-p', 'model_input:=power'],
-                          env=isolated_environment(domain), capture_output=True, text=True,
-                          timeout=60)
-    assert done.returncode == 2
-    assert 'model_input' in done.stderr and 'power' in done.stderr
+    for name, argument, words in (('controller', 'model_input:=power', ('model_input', 'power')),
+                                  ('identifier', 'model_period:=0.0105',
+                                   ('model period', 'whole number')),
+                                  ('controller', 'control_profile:=fast',
+                                   ('control_profile', 'fast'))):
+        done = subprocess.run([executable(name), '--ros-args', '-p', argument],
+                              env=isolated_environment(domain), capture_output=True, text=True,
+                              timeout=60)
+        assert done.returncode == 2, (argument, done.stderr)
+        assert all(word in done.stderr for word in words), done.stderr
+        assert 'Traceback' not in done.stderr
 
 
 def test_watchdog_trips_and_recovers(tmp_path):

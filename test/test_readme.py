@@ -30,3 +30,11 @@ def test_every_topic_of_the_contract_is_documented():
                   'voltage_right', 'laguerre_weights', '/diagnostics', '/clock'):
         assert f'`{topic}`' in README, topic
     assert '`~/reset`' in README
+
+
+def test_the_parameter_tables_are_the_generated_ones():
+    """The README's tables are what the declarations give (defaults of both profiles)."""
+    pytest.importorskip('rclpy')
+    from sma_laguerre_control.nodes.settings import readme_tables
+    for group, table in readme_tables().items():
+        assert table in README, f'{group}: regenerate with nodes.settings.readme_tables()'

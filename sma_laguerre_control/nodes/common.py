@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import faulthandler
 import math
 import signal
@@ -102,18 +102,17 @@ class Param:
 
 
 SHARED = (
-    Param('laguerre_pole', 0.9, 'Laguerre pole a (paper Table 1: 0.9)', -0.999, 0.999,
-          read_only=True),
-    Param('laguerre_order', 5, 'number of Laguerre filters N (paper: 2 or 5)', 1, 20,
-          read_only=True),
     Param('sample_rate', 1000.0, 'sample rate, Hz (paper: 1 kHz)', 1.0, 10000.0, read_only=True),
-    Param('model_input', 'voltage', 'model input: voltage, or signed squared voltage',
-          choices=('voltage', 'squared'), read_only=True),
     Param('time_mode', 'realtime',
           'realtime: wall clock; lockstep: simulated time on /clock, one sample at a time',
           choices=('realtime', 'lockstep'), read_only=True),
 )
-"""Parameters several nodes need: set once for all of them (the /** section of config/)."""
+"""Parameters every node on the sample stream needs: set once for all (the /** of config/)."""
+
+
+def stamp_nanoseconds(stamp: Any) -> int:
+    """Return a builtin_interfaces/Time as integer nanoseconds (model ticks use these)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 class ParameterizedNode(Node):
@@ -125,12 +124,20 @@ class ParameterizedNode(Node):
     set_parameters. rclpy itself enforces the types, ranges and read-only flags.
     """
 
-    def __init__(self, name: str, params: Sequence[Param], **kwargs: Any) -> None:
+    def __init__(self, name: str, params: Sequence[Param],
+                 defaults: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+                 **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self._params: dict[str, Param] = {}
         self.on_change: dict[str, Callable[[Any], None]] = {}
         self.values: dict[str, Any] = {}
-        self.declare(params)
+        if defaults is None:
+            self.declare(params)
+        else:  # the first parameter chooses the defaults of the others (control_profile)
+            self.declare(params[:1])
+            chosen = defaults(self.values)
+            self.declare([replace(p, default=chosen[p.name]) if p.name in chosen else p
+                          for p in params[1:]])
         self.add_on_set_parameters_callback(self._on_set)
 
     def declare(self, params: Sequence[Param]) -> None:

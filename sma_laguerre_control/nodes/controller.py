@@ -1,12 +1,15 @@
 """
 The predictive controller: eq. 21 on every measurement, published as voltage_command.
 
-Driven by joint_states, not by a timer: on sample k it drives its Laguerre filter with the
-applied input (``effort``), as the identifier does, and computes
-``u_k = law.compute(y_r, y_k, l_k, C)`` with the latest reference and weights. In lockstep it
-uses the weights identified from the same sample (C_k, tagged with its time), as the offline
-loop does; it waits for them up to ``weights_timeout`` s. In realtime it uses the latest
-weights it has, without waiting.
+Driven by joint_states, not by a timer: on sample k its model state takes the applied input
+(``effort``) and the measurement, as the identifier's does. At a model tick (every sample with
+the paper profile, every ``model_period`` with the robust one) it computes
+``u = law.compute(y_r, y, l, C)`` with the latest reference and weights; between ticks it holds
+the command, and it answers every sample. In lockstep it uses the weights identified from the
+same sample (tagged with its time), as the offline loop does; it waits for them up to
+``weights_timeout`` s. In realtime it uses the latest weights it has, without waiting. The law
+and the model state are the offline loop's (``loop.make_model``, ``loop.make_law``), built from
+the same ``LoopSettings`` (``settings.loop_settings``).
 
 References: ``reference`` (std_msgs/Float64, from any tool) sets the reference from the sample
 that follows its arrival. In lockstep, ``reference_stamped`` (sensor_msgs/JointState; the
@@ -30,6 +33,7 @@ controller publishes nothing.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import sys
 from time import monotonic
@@ -40,14 +44,14 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from .common import (
     ConfigurationError, Diagnostics, ERROR, main_for, OK, Param, ParameterizedNode,
-    read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_seconds, wall_timer, WARN)
-from ..control import DEFAULT_PHI_MIN, LawStatus, PredictiveLaw
+    read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_nanoseconds, stamp_seconds,
+    wall_timer, WARN)
+from .settings import CONTROL_PROFILE, loop_settings, MODEL, profile_defaults
+from ..control import DEFAULT_PHI_MIN, LawStatus
 from ..identification import DEFAULT_INITIAL_WEIGHT
-from ..laguerre import LaguerreFilter
-from ..model_input import ModelInput
+from ..loop import initial_weights, laguerre_pole, make_law, make_model
 
-PARAMS = SHARED + (
-    Param('prediction_horizon', 3, 'Hp, samples (paper: 3, 15, 30)', 1, 10000),
+PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + (
     Param('control_weight', 0.0, 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', 0.0, 1e6),
     Param('voltage_min', 0.0, 'lower command limit, V (rig B: -3)', -48.0, 48.0),
     Param('voltage_max', 3.0, 'upper command limit, V', -48.0, 48.0),
@@ -59,8 +63,6 @@ PARAMS = SHARED + (
     Param('weights_timeout', 0.5, 'lockstep: wall time to wait for the weights of a sample, s',
           0.001, 60.0),
     Param('phi_min', DEFAULT_PHI_MIN, 'guard: floor on |Phi|', 1e-30, 1.0, read_only=True),
-    Param('gain_sign', 1.0, 'expected sign of the plant gain (+1 or -1)', -1.0, 1.0,
-          read_only=True),
 )
 TIMED_RING = 64
 """Stamped references held ahead of the sample they are for (lockstep keeps this under 3)."""
@@ -76,16 +78,16 @@ class ControllerNode(ParameterizedNode):
     PARAMS = PARAMS
 
     def __init__(self) -> None:
-        super().__init__('controller', PARAMS)
+        super().__init__('controller', PARAMS,
+                         lambda v: profile_defaults(v['control_profile']))
         v = self.values
-        order = v['laguerre_order']
-        self.filter = LaguerreFilter(v['laguerre_pole'], order)
-        self.model_input = ModelInput.parse(v['model_input'])
+        self._dt = 1.0 / v['sample_rate']
         try:
-            self.law = PredictiveLaw(self.filter.A, self.filter.B, v['prediction_horizon'],
-                                     v['control_weight'], v['voltage_min'], v['voltage_max'],
-                                     model_input=self.model_input, phi_min=v['phi_min'],
-                                     gain_sign=math.copysign(1.0, v['gain_sign']))
+            self.settings = replace(loop_settings(v),
+                                    gain_sign=math.copysign(1.0, v['gain_sign']))
+            self.model = make_model(self.settings, self._dt)
+            self.law = make_law(self.settings, self.model, phi_min=v['phi_min'])
+            prior = initial_weights(self.settings, self._dt)
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
         try:
@@ -102,12 +104,15 @@ class ControllerNode(ParameterizedNode):
             'measurement_timeout': lambda value: None,
             'weights_timeout': lambda value: None,
         })
-        self.weights = np.zeros(order)
-        self.weights[0] = DEFAULT_INITIAL_WEIGHT
+        order = self.settings.order
+        if prior is None:
+            self.weights = np.zeros(order)
+            self.weights[0] = DEFAULT_INITIAL_WEIGHT
+        else:
+            self.weights = np.array(prior, dtype=float)
         self._weights_stamp = math.nan
         self.reference = v['initial_reference']
         self.lockstep = v['time_mode'] == 'lockstep'
-        self._dt = 1.0 / v['sample_rate']
         self._command = Float64(data=self.law.safe_output)
         self._publisher = self.create_publisher(Float64, 'voltage_command', SAMPLE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
@@ -125,7 +130,7 @@ class ControllerNode(ParameterizedNode):
         if self.lockstep:
             self.create_subscription(JointState, 'reference_stamped', self._on_stamped_reference,
                                      SAMPLE_QOS)
-        self._pending: tuple[float, float] | None = None  # (stamp, y) awaiting weights
+        self._pending: tuple[float, bool] | None = None  # (stamp, model tick) awaiting weights
         self._pending_since = 0.0
         self._answered = math.nan
         self._previous_stamp = math.nan
@@ -142,6 +147,10 @@ class ControllerNode(ParameterizedNode):
         self._latency_sum = 0.0
         self._received_at = monotonic()  # the watchdog counts from here until the first sample
         wall_timer(self, 0.05, self._watchdog)
+        self.get_logger().info(
+            f'{v["control_profile"]} profile: pole {laguerre_pole(self.settings, self._dt):.6g} '
+            f'at a model period of {self.model.period:g} s, N = {order}, '
+            f'Hp = {self.law.horizon} model periods')
         Diagnostics(self, self._report)
 
     def _set_band(self, low: float, high: float) -> None:
@@ -236,21 +245,24 @@ class ControllerNode(ParameterizedNode):
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
             self._timed = self._timed or self.count_publishers('reference_stamped') > 0
         self._previous_stamp = stamp
-        self.filter.advance(self.model_input.to_model(message.effort[0]))
-        self._pending = (stamp, message.position[0])
+        tick = self.model.observe(stamp_nanoseconds(message.header.stamp), message.effort[0],
+                                  message.position[0])
+        self._pending = (stamp, tick)
         self._pending_since = self._received_at
         if not self.lockstep or self._ready(stamp):
             self._compute()
 
     def _compute(self) -> None:
-        stamp, measurement = self._pending
+        stamp, tick = self._pending
         self._pending = None
         if self._weights_stamp != stamp and self.lockstep:
             self.stale_weights += 1
         if self._timed:
             self._take_reference(stamp)
-        command = self.law.compute(self.reference, measurement, self.filter.state, self.weights)
-        self._command.data = command
+        if tick:  # between model ticks the command is held
+            model = self.model
+            self._command.data = self.law.compute(self.reference, model.output, model.state,
+                                                  self.weights)
         self._publisher.publish(self._command)
         self._answered = stamp
         self.samples += 1
@@ -295,6 +307,7 @@ class ControllerNode(ParameterizedNode):
             'reference m': self.reference, 'command V': self._command.data,
             'refused references': self.refused_references, 'watchdog trips': self.watchdog_trips,
             'samples': self.samples, 'prediction horizon': self.law.horizon,
+            'model period s': self.model.period,
             'control weight': self.law.r,
         }
         self._counts = [0] * len(COUNTED)

@@ -1,16 +1,24 @@
 """
 The online identifier: DF-RLS (or exponential forgetting) on the Laguerre state.
 
-On every joint_states sample k it drives the Laguerre filter with the input applied over the
-last period (``effort``, in model units) and updates the weights with the measured
-displacement: ``l_k = A l_(k-1) + B m(u_(k-1))``, ``C_k = update(l_k, y_k)``; then it publishes
-C_k on laguerre_weights, tagged with the sample time. A sample it has already answered (a
-lockstep repeat) is answered again with the same weights. ``~/reset`` (std_srvs/Trigger)
-returns the identifier to its initial weights and covariance.
+On every joint_states sample k the model state takes the input applied over the last period
+(``effort``) and the measured displacement. At a model tick (every sample with the paper
+profile, every ``model_period`` with the robust one) it advances the Laguerre state with the
+mean input of the period and updates the weights with the measurement of the tick (or their
+mean over the period, ``average_output``): ``C = update(l, y)``, projected so that the model's
+gains keep the plant's sign (``projection``) and leaked towards the initial weights
+(``leakage``). It publishes the weights in force on laguerre_weights at every sample, tagged
+with the sample time, so that the lockstep controller can wait for them. A sample it has
+already answered (a lockstep repeat) is answered again with the same weights. ``~/reset``
+(std_srvs/Trigger) returns the identifier to its initial weights and covariance.
+
+The objects are the offline loop's (``loop.make_model``, ``loop.make_identifier``), built from
+the same ``LoopSettings`` (``settings.loop_settings``).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import sys
 
@@ -20,24 +28,12 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from .common import (
-    ConfigurationError, Diagnostics, ERROR, main_for, OK, Param, ParameterizedNode, SAMPLE_QOS,
-    SHARED, stamp_seconds, WARN, weights_layout)
-from ..laguerre import LaguerreFilter
-from ..loop import ALGORITHMS, LoopSettings, make_identifier
-from ..model_input import ModelInput
+    ConfigurationError, Diagnostics, ERROR, main_for, OK, ParameterizedNode, SAMPLE_QOS,
+    SHARED, stamp_nanoseconds, stamp_seconds, WARN, weights_layout)
+from .settings import CONTROL_PROFILE, IDENTIFIER, loop_settings, MODEL, profile_defaults
+from ..loop import laguerre_pole, make_identifier, make_model, sign_constraint
 
-PARAMS = SHARED + (
-    Param('algorithm', 'directional', 'directional (DF-RLS, the paper) or exponential forgetting',
-          choices=ALGORITHMS, read_only=True),
-    Param('forgetting_factor', 0.5, 'lambda (paper: 0.5 for DF-RLS, 0.99 for exponential)',
-          0.01, 1.0),
-    Param('dead_zone', 1e-3, 'DF-RLS dead zone eta on the regressor norm (paper: 1e-3)',
-          0.0, 1e3),
-    Param('initial_covariance', 1e5, 'P(0) = p0 I (paper: 1e5)', 1e-6, 1e12, read_only=True),
-    Param('initial_weights', [0.0],
-          'c0 (N values); [0.0]: the documented default (1e-3 in c0[0], zeros elsewhere)',
-          read_only=True),
-)
+PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + IDENTIFIER
 
 
 class IdentifierNode(ParameterizedNode):
@@ -46,66 +42,83 @@ class IdentifierNode(ParameterizedNode):
     PARAMS = PARAMS
 
     def __init__(self) -> None:
-        super().__init__('identifier', PARAMS)
+        super().__init__('identifier', PARAMS,
+                         lambda v: profile_defaults(v['control_profile']))
         v = self.values
-        order = v['laguerre_order']
-        c0 = v['initial_weights']
-        settings = LoopSettings(pole=v['laguerre_pole'], order=order, algorithm=v['algorithm'],
-                                forgetting=v['forgetting_factor'], dead_zone=v['dead_zone'],
-                                p0=v['initial_covariance'],
-                                c0=None if list(c0) == [0.0] else list(c0))
+        self._dt = 1.0 / v['sample_rate']
         try:
-            self.rls = make_identifier(settings)
+            self.settings = loop_settings(v)
+            self.model = make_model(self.settings, self._dt)
+            self.rls = make_identifier(self.settings, self._dt)
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
-        self.filter = LaguerreFilter(v['laguerre_pole'], order)
-        self._order = order
-        self.model_input = ModelInput.parse(v['model_input'])
+        self._order = self.settings.order
         self.on_change['forgetting_factor'] = lambda value: setattr(self.rls, 'forgetting', value)
-        if v['algorithm'] == 'directional':
+        self.on_change['leakage'] = lambda value: setattr(self.rls, 'leakage', value)
+        self.on_change['prediction_horizon'] = self._set_horizon
+        if self.settings.algorithm == 'directional':
             self.on_change['dead_zone'] = lambda value: setattr(self.rls, 'dead_zone', value)
         self._message = Float64MultiArray()
-        weights_layout(self._message, order)
+        weights_layout(self._message, self._order)
+        self._publish_weights(0.0)
         self._publisher = self.create_publisher(Float64MultiArray, 'laguerre_weights', SAMPLE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        self._last_stamp = math.nan
+        self._last_stamp: int | None = None
         self.samples = 0
+        self.ticks = 0
         self.refused = 0
         self.resets = 0
         self.forgetting_samples = 0
         self._error_sq = 0.0
         self._error_count = 0
         self._last_error = ''
+        self.get_logger().info(
+            f'{v["control_profile"]} profile: pole {laguerre_pole(self.settings, self._dt):.6g} '
+            f'at a model period of {self.model.period:g} s, N = {self._order}, '
+            f'projection {self.settings.projection}, leakage {self.rls.leakage:g}')
         Diagnostics(self, self._report)
 
-    def _on_sample(self, message: JointState) -> None:
-        stamp = stamp_seconds(message.header.stamp)
-        if stamp == self._last_stamp:
-            self._publisher.publish(self._message)  # a repeated sample: the same answer
-            return
-        self._last_stamp = stamp
-        state = self.filter.advance(self.model_input.to_model(message.effort[0]))
-        try:
-            overflow = self.rls.update_or_reset(state, message.position[0])
-        except ValueError as error:
-            self.refused += 1
-            self._last_error = str(error)
-        else:
-            if overflow is not None:
-                self.resets += 1
-                self._last_error = str(overflow)
-        weights = self.rls.weights
-        self.samples += 1
-        error = self.rls.prediction_error
-        self._error_sq += error * error
-        self._error_count += 1
-        if self.rls.forgot:
-            self.forgetting_samples += 1
+    def _set_horizon(self, value: int) -> None:
+        """Follow the controller's horizon: the projection keeps Phi at that horizon."""
+        settings = replace(self.settings, horizon=value)
+        constraint = sign_constraint(settings, self._dt, self.rls.initial_weights)
+        if constraint is not None:
+            self.rls.constrain(*constraint)
+        self.settings = settings
+
+    def _publish_weights(self, stamp: float) -> None:
         data = self._message.data
         data[0] = stamp
+        weights = self.rls.weights
         for i in range(self._order):
             data[i + 1] = weights[i]
+
+    def _on_sample(self, message: JointState) -> None:
+        stamp_ns = stamp_nanoseconds(message.header.stamp)
+        if stamp_ns == self._last_stamp:
+            self._publisher.publish(self._message)  # a repeated sample: the same answer
+            return
+        self._last_stamp = stamp_ns
+        self.samples += 1
+        model = self.model
+        if model.observe(stamp_ns, message.effort[0], message.position[0]):
+            self.ticks += 1
+            try:
+                overflow = self.rls.update_or_reset(model.state, model.output)
+            except ValueError as error:
+                self.refused += 1
+                self._last_error = str(error)
+            else:
+                if overflow is not None:
+                    self.resets += 1
+                    self._last_error = str(overflow)
+            error = self.rls.prediction_error
+            self._error_sq += error * error
+            self._error_count += 1
+            if self.rls.forgot:
+                self.forgetting_samples += 1
+        self._publish_weights(stamp_seconds(message.header.stamp))
         self._publisher.publish(self._message)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
@@ -127,11 +140,14 @@ class IdentifierNode(ParameterizedNode):
             detail = f': {self._last_error}' if self._last_error else ''
             message = f'{self.resets} resets{detail}'
         weights = self.rls.weights
-        values = {'samples': self.samples, 'identification error rms m (last 1 s)': rms,
-                  'forgetting share': self.forgetting_samples / max(self.samples, 1),
+        values = {'samples': self.samples, 'model ticks': self.ticks,
+                  'identification error rms m (last 1 s)': rms,
+                  'forgetting share': self.forgetting_samples / max(self.ticks, 1),
+                  'projections': self.rls.projections,
+                  'projected share': self.rls.projections / max(self.ticks, 1),
                   'trace P': float(np.trace(self.rls.P)), 'refused samples': self.refused,
-                  'resets': self.resets,
-                  'forgetting factor': self.rls.forgetting}
+                  'resets': self.resets, 'forgetting factor': self.rls.forgetting,
+                  'leakage': self.rls.leakage}
         values.update({f'c{i}': float(c) for i, c in enumerate(weights)})
         return level, message, values
 
