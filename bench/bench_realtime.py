@@ -23,9 +23,13 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=20.0)
     parser.add_argument('--recorder', action='store_true', help='also record a bag')
     parser.add_argument('--domain-id', type=int, default=130)
+    parser.add_argument('--profile', choices=('robust', 'paper'), default='robust')
     args = parser.parse_args()
     latest = {}
-    with Graph(args.domain_id, Graph.config('single_wire')) as graph:
+    files = [Graph.config('single_wire')]
+    if args.profile == 'paper':
+        files.append(Graph.config('paper'))
+    with Graph(args.domain_id, files) as graph:
         if args.recorder:
             graph.start('recorder', {'output': f'/tmp/bench_realtime_{time.time():.0f}'})
         for name in ('identifier', 'controller', 'reference_generator', 'plant'):

@@ -41,10 +41,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--profile', choices=tuple(PROFILES), default='robust',
                         help='the controller profile of the run: its Laguerre model gives the '
                              'identification error (default: %(default)s)')
-    parser.add_argument('--pole', type=float, default=None,
-                        help='Laguerre pole a, over the profile (the paper: 0.9)')
-    parser.add_argument('--pole-time-constant', type=float, default=None, metavar='S',
-                        help='Laguerre time constant, s, over the profile (rig B: 7.7)')
+    pole = parser.add_mutually_exclusive_group()
+    pole.add_argument('--pole', type=float, default=None,
+                      help='Laguerre pole a, over the profile (the paper: 0.9)')
+    pole.add_argument('--pole-time-constant', type=float, default=None, metavar='S',
+                      help='Laguerre time constant, s, over the profile (rig B: 7.7)')
     parser.add_argument('--model-period', type=float, default=None, metavar='S',
                         help='model period, s, over the profile')
     parser.add_argument('--model-input', choices=[m.value for m in ModelInput],

@@ -65,7 +65,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.profile == 'paper':
         files.append(Graph.config('paper'))
     else:
-        _model, recommendation = tune_rig(rig)
+        try:
+            _model, recommendation = tune_rig(rig)
+        except ValueError as error:
+            print(f'demo: cannot tune {rig.path}: {error}', file=sys.stderr)
+            return 2
         tuned = recommendation.settings()
         model_args += ['--pole-time-constant', repr(tuned['pole_time_constant']),
                        '--model-period', repr(tuned['model_period'])]

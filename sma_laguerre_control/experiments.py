@@ -62,6 +62,8 @@ class Spec:
     disturbances: str | None = None
     reference: str = 'variable_steps'
     """The reference profile in sim/references (or a path)."""
+    step_duration: float | None = None
+    """Stretch a steps profile to this many seconds per step (None: the profile's)."""
     scale: float = 1.0
     offset: float = 0.0
     duration: float | None = None
@@ -110,7 +112,8 @@ class Result:
                 'peak_weight': self.peak_weight, 'burst_seconds': self.burst_seconds,
                 'identifier_resets': self.identifier_resets, 'rig': s.rig,
                 'profile': s.profile if s.controller != 'pi' else None, 'seed': s.seed,
-                'projections': self.projections,
+                'projections': self.projections, 'variant': s.variant or None,
+                'step_duration': s.step_duration,
                 **(self.chatter.as_dict() if self.chatter else {})}
 
 
@@ -139,6 +142,8 @@ def make_plant(spec: Spec, rig: Rig | None = None):
 def reference_of(spec: Spec) -> np.ndarray:
     """Return the reference per sample of a run."""
     shape = load_reference(spec.reference).scaled(spec.scale, spec.offset)
+    if spec.step_duration is not None and shape.profile == 'steps':
+        shape.step_duration = float(spec.step_duration)
     duration = spec.duration or shape.duration
     t = np.arange(int(round(duration / DT))) * DT
     return np.array([shape.value(x) for x in t])

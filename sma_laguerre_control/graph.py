@@ -42,6 +42,15 @@ def executable(name: str) -> str:
     return found
 
 
+def _plain(value: Any) -> Any:
+    """Return a parameter value as YAML can write it (numpy scalars and arrays, tuples)."""
+    if hasattr(value, 'tolist'):  # numpy scalars and arrays
+        return value.tolist()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
 def isolated_environment(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
     """Return an environment with its own ROS domain and localhost-only discovery."""
     env = dict(os.environ if base is None else base)
@@ -118,8 +127,7 @@ class Graph:
             folder = Path(self._scratch.name)
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f'{label}.params.yaml'
-        values = {key: list(value) if isinstance(value, tuple) else value
-                  for key, value in params.items()}
+        values = {key: _plain(value) for key, value in params.items()}
         path.write_text(yaml.safe_dump({node_name: {'ros__parameters': values}}))
         return path
 

@@ -128,11 +128,13 @@ class _RecursiveLeastSquares:
         self._views = (_readonly(self._weights), _readonly(self._p), _readonly(self._r))
         self._normals: FloatArray | None = None
         self._floors = np.zeros(0)
+        self._slack = np.zeros(0)
         self._pn = np.zeros((2, self._n))
         self._trial = np.zeros(self._n)
         self._values = np.zeros(2)
         self.projections = 0
-        """Updates whose estimate the constraints moved (see ``constrain``), since creation."""
+        """Updates whose estimate the constraints moved (see ``constrain``), since creation; a
+        projection by ``constrain`` or ``reset`` itself is not counted."""
         self.projected = False
         """Whether the last update was projected."""
         self._leakage = 0.0
@@ -151,7 +153,7 @@ class _RecursiveLeastSquares:
             self._floors = np.zeros(0)
             return
         matrix = np.array(normals, dtype=float)
-        matrix = matrix.reshape(1, -1) if matrix.ndim == 1 else matrix
+        matrix = matrix.reshape(1, -1) if matrix.ndim <= 1 else matrix
         bounds = np.array(floors, dtype=float).reshape(-1)
         k = matrix.shape[0]
         if (matrix.ndim != 2 or matrix.shape[1] != self._n or not 1 <= k <= 2
@@ -165,7 +167,10 @@ class _RecursiveLeastSquares:
             raise ValueError('the two constraint normals must not be parallel')
         self._normals = matrix
         self._floors = bounds
-        self._project()
+        # a projected estimate lands on the boundary up to rounding: within this of the floor
+        # it counts as on it, and is not moved again
+        self._slack = 1e-12 * np.abs(bounds) + 1e-300
+        self._project(count=False)
 
     @property
     def constraint(self) -> tuple[FloatArray, FloatArray] | None:
@@ -198,7 +203,7 @@ class _RecursiveLeastSquares:
             self._weights += self._trial
         self._project()
 
-    def _project(self) -> None:
+    def _project(self, count: bool = True) -> None:
         """Move the weights onto the constraints' intersection in the metric of P^-1."""
         normals = self._normals
         self.projected = False
@@ -209,19 +214,20 @@ class _RecursiveLeastSquares:
         if normals.shape[0] == 1:
             normal = normals[0]
             gap = floors[0] - float(normal @ weights)
-            if gap <= 0.0:
+            if gap <= self._slack[0]:
                 return
             pn = self._pn[0]
             np.matmul(self._p, normal, out=pn)
             pn *= gap / float(normal @ pn)
             weights += pn
             self.projected = True
-            self.projections += 1
+            self.projections += count
             return
         values = self._values
         np.matmul(normals, weights, out=values)
+        slack = self._slack
         gaps = (floors[0] - float(values[0]), floors[1] - float(values[1]))
-        if gaps[0] <= 0.0 and gaps[1] <= 0.0:
+        if gaps[0] <= slack[0] and gaps[1] <= slack[1]:
             return
         first, second = normals
         np.matmul(normals, self._p, out=self._pn)  # rows: P n_i (P is symmetric)
@@ -231,14 +237,14 @@ class _RecursiveLeastSquares:
         # One active constraint, if its projection satisfies the other (KKT: it is optimal).
         for i, (gap, p_row, normal_other, gap_other) in enumerate((
                 (gaps[0], p_first, second, gaps[1]), (gaps[1], p_second, first, gaps[0]))):
-            if gap <= 0.0:
+            if gap <= slack[i]:
                 continue
             scale = gap / (g11 if i == 0 else g22)
             if float(normal_other @ p_row) * scale >= gap_other:
                 np.multiply(p_row, scale, out=self._trial)
                 weights += self._trial
                 self.projected = True
-                self.projections += 1
+                self.projections += count
                 return
         # Both active: C += [P n1, P n2] G^-1 gaps, G the 2 x 2 Gram matrix in the P metric.
         det = g11 * g22 - g12 * g12
@@ -249,7 +255,7 @@ class _RecursiveLeastSquares:
         np.multiply(p_second, lam2, out=self._trial)
         weights += self._trial
         self.projected = True
-        self.projections += 1
+        self.projections += count
 
     @property
     def forgetting(self) -> float:
@@ -315,7 +321,7 @@ class _RecursiveLeastSquares:
         self._r.fill(0.0)
         np.fill_diagonal(self._r, 1.0 / self._p0)
         self._error = 0.0
-        self._project()
+        self._project(count=False)
 
     def _a_priori_error(self, regressor: FloatArray, y: float) -> float:
         if regressor.shape != (self._n,):

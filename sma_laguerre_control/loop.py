@@ -11,7 +11,8 @@ run this loop. One sample k (period dt, stamped k dt):
    ``ModelInput``). At a model tick (every sample in the paper profile, every model period in
    the robust one, ``model_rate``) it advances ``l = A l + B mean(m)`` over the period, and
 3. ``C = identifier.update(l, y_k)`` (projected onto the plant's side of Phi if asked), and
-4. ``u_k = law.compute(y_r,k, y_k, l, C)``, saturated; between ticks ``u_k = u_(k-1)``.
+4. ``u_k = law.compute(y_r,k, y_k, l, C)``, saturated; between ticks ``u_k = u_(k-1)`` (or,
+   with ``hold_command`` off, the law again with the latest measurement).
 
 With the paper profile this is, to the bit, ``l_k = A l_(k-1) + B m(u_(k-1))``,
 ``C_k = update(l_k, y_k)``, ``u_k = law(y_r, y_k, l_k, C_k)`` at every sample.
@@ -69,6 +70,9 @@ class LoopSettings:
     """Period of the Laguerre model, identifier and law, s (None: the sample period, the paper)."""
     average_output: bool = True
     """At a model tick, use the mean measurement over the model period (else the last one)."""
+    hold_command: bool = True
+    """Compute the command at model ticks only and hold it in between; False: at every sample,
+    from the latest measurement and the state of the last tick (measured: more chatter)."""
     horizon: int = 3
     """Prediction horizon Hp, in model periods."""
     control_weight: float = 0.0
@@ -153,7 +157,18 @@ def initial_weights(settings: LoopSettings, dt: float) -> FloatArray | None:
     if settings.static_gain is not None:
         return static_gain_weights(settings.static_gain, laguerre_pole(settings, dt),
                                    settings.order)
-    return None if settings.c0 is None else np.asarray(settings.c0, dtype=float)
+    if settings.c0 is None:
+        return None
+    weights = np.array(settings.c0, dtype=float).reshape(-1)
+    if weights.shape != (settings.order,) or not np.all(np.isfinite(weights)):
+        raise ValueError(f'c0 (initial_weights) must be {settings.order} finite numbers, one per '
+                         f'Laguerre weight, got {list(settings.c0)!r}')
+    return weights
+
+
+def _check_gain_sign(value: float) -> None:
+    if value not in (1.0, -1.0):
+        raise ValueError(f'gain_sign must be +1 or -1 (the sign of the plant gain), got {value!r}')
 
 
 def sign_constraint(settings: LoopSettings, dt: float,
@@ -180,8 +195,10 @@ def sign_constraint(settings: LoopSettings, dt: float,
     if settings.static_gain_floor is not None:
         fractions.append(settings.static_gain_floor)
     for fraction in fractions:
-        if not math.isfinite(fraction) or not 0.0 <= fraction <= 1.0:
-            raise ValueError(f'projection floors must lie in [0, 1], got {fraction!r}')
+        # a floor of 0 would let rounding leave Phi a few ulps on the wrong side
+        if not math.isfinite(fraction) or not 0.0 < fraction <= 1.0:
+            raise ValueError(f'projection floors must lie in (0, 1], got {fraction!r}')
+    _check_gain_sign(settings.gain_sign)
     a_matrix, b_vector = laguerre_matrices(laguerre_pole(settings, dt), settings.order)
     sb, _ = horizon_matrices(a_matrix, b_vector, settings.horizon)
     static = np.linalg.solve(np.eye(settings.order) - a_matrix, b_vector)
@@ -237,7 +254,13 @@ def make_law(settings: LoopSettings, model: ModelState,
 
 @dataclass
 class LoopResult:
-    """Signals of a closed-loop run, one row per sample k, measured at time (k + 1) dt."""
+    """
+    Signals of a closed-loop run, one row per sample k, measured at time (k + 1) dt.
+
+    ``time`` is when y_k is measured, the end of the period over which u_(k-1) was applied;
+    the model state stamps sample k as k dt, as the lockstep plant does (sample 0 is the rig at
+    rest there).
+    """
 
     time: FloatArray
     reference: FloatArray
@@ -276,7 +299,7 @@ class ClosedLoop:
     def __init__(self, settings: LoopSettings | None = None, dt: float = 1e-3) -> None:
         self.settings = settings or LoopSettings()
         self.dt = float(dt)
-        self._dt_ns = period_ns(dt, 'sample period dt')
+        period_ns(dt, 'sample period dt')  # refuses what is not a positive finite time
         s = self.settings
         self.model = make_model(s, self.dt)
         self.filter = self.model.filter
@@ -297,14 +320,17 @@ class ClosedLoop:
         The model state takes the last command (the input applied over this sample); at a model
         tick the identifier updates and the law computes u_k, else the command is held.
         """
-        stamp = self.samples * self._dt_ns
+        stamp = int(round(self.samples * self.dt * 1e9))  # as the lockstep plant stamps it
         self.samples += 1
         model = self.model
         if model.observe(stamp, self.command, measurement):
-            state = model.state
-            if self.settings.identify and self.identifier.update_or_reset(state, model.output):
+            if self.settings.identify and self.identifier.update_or_reset(model.state,
+                                                                          model.output):
                 self.identifier_resets += 1  # P overflowed (exponential forgetting): afresh
-            self.command = self.law.compute(reference, model.output, state,
+            self.command = self.law.compute(reference, model.output, model.state,
+                                            self.identifier.weights)
+        elif not self.settings.hold_command:
+            self.command = self.law.compute(reference, measurement, model.state,
                                             self.identifier.weights)
         return self.command
 

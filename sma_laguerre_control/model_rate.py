@@ -12,9 +12,10 @@ Decisions (tested in test_model_rate.py):
 - **Which samples are model ticks** is decided from the sample time, not by counting samples:
   sample k is a tick when ``floor(t_k / T_model)`` differs from the previous sample's, and the
   first sample is one. Times are integer nanoseconds, so that no rounding decides a tick. In
-  lockstep the sample times are ``k T`` and the ticks fall every ``T_model / T`` samples from
-  sample 0; in realtime two nodes that see the same stamps tick on the same samples even if one
-  of them missed a sample.
+  lockstep the sample times are ``round(k T)`` (as the plant stamps them, and the offline
+  loop) and the ticks fall every ``T_model / T`` samples from sample 0; in realtime two nodes
+  that see the same stamps tick on the same samples even if one of them missed a sample. With
+  a model period of one sample every sample is a tick, whatever the stamps.
 - **The filter is driven by the mean model input over the period** that ends at the tick: the
   inputs actually applied over the samples since the previous tick (after saturation and any
   clamping by the driver, as in the paper's anti-windup argument). With a period of one sample
@@ -52,16 +53,17 @@ def samples_per_tick(sample_period: float, model_period: float | None) -> int:
     sample period, or one that is not a whole number of sample periods (its ticks would fall
     unevenly).
     """
-    sample = period_ns(sample_period, 'sample period')
+    period_ns(sample_period, 'sample period')
     if model_period is None or model_period == 0.0:
         return 1
-    model = period_ns(model_period, 'model period')
-    ratio, remainder = divmod(model, sample)
-    if ratio < 1 or remainder:
+    period_ns(model_period, 'model period')
+    ratio = model_period / sample_period
+    samples = int(round(ratio))
+    if samples < 1 or abs(ratio - samples) > 1e-9 * samples:
         raise ValueError(
             f'model period must be a whole number (>= 1) of sample periods of '
             f'{sample_period:g} s, got {model_period!r} s')
-    return ratio
+    return samples
 
 
 class ModelState:
@@ -90,7 +92,9 @@ class ModelState:
         self.filter = laguerre
         self.model_input = ModelInput.parse(model_input)
         self.samples_per_tick = samples_per_tick(sample_period, model_period)
-        self._period = period_ns(sample_period) * self.samples_per_tick
+        self._every = self.samples_per_tick == 1  # every sample is a tick (the paper)
+        self._period = (period_ns(sample_period) if self._every
+                        else period_ns(model_period or 0.0, 'model period'))
         self._last: int | None = None
         self._sum = 0.0
         self._count = 0
@@ -116,10 +120,11 @@ class ModelState:
         self._sum += self.model_input.to_model(applied)
         self._output_sum += measurement
         self._count += 1
-        index = stamp_ns // self._period
-        if index == self._last:
-            return False
-        self._last = index
+        if not self._every:
+            index = stamp_ns // self._period
+            if index == self._last:
+                return False
+            self._last = index
         self.mean = self._sum / self._count
         self.output = self._output_sum / self._count if self._average_output else measurement
         self._sum = 0.0

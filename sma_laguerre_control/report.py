@@ -185,8 +185,9 @@ def _robustness(results: list[ex.Result]) -> list[str]:
                   '| run | seed | MO % | MST s | MSSE % | MOS % | unstable | saturated % | '
                   'sign (45) violated % | switches/s | command std V | projections |',
                   '|---|---|---|---|---|---|---|---|---|---|---|---|']
+        order = {label: i for i, label in enumerate(dict.fromkeys(r.spec.label for r in runs))}
         for r in sorted((r for r in runs if r.spec.profile == p),
-                        key=lambda r: (r.spec.label, r.spec.seed)):
+                        key=lambda r: (order[r.spec.label], r.spec.seed)):
             lines.append(f'| {r.spec.label} | {r.spec.seed} | {_criteria(r)} | '
                          f'{100 * r.saturated_share:.0f} | {100 * r.sign_violated_share:.0f} | '
                          f'{_chatter(r)} | {r.projections} |')
@@ -255,6 +256,14 @@ FIGURES = {
 }
 
 
+def _tail_steps(runs: list[ex.Result]) -> list[str]:
+    """Return the steady-state error of each step of the tail runs."""
+    lines = [f'- {r.spec.label}: steady-state error per step '
+             + ', '.join(f'{s.steady_state_error_pct:.3f}' for s in r.steps) + ' %'
+             for r in runs]
+    return lines + [''] if lines else []
+
+
 def _figures(results: list[ex.Result], folder: Path) -> dict[str, Path]:
     import matplotlib
     matplotlib.use('Agg')
@@ -305,7 +314,9 @@ def _profile_table(results: list[ex.Result]) -> list[str]:
               'projection', 'projection_floor', 'static_gain_floor', 'leakage')
     lines = ['## Profiles', '', '| setting | `paper` | `robust` |', '|---|---|---|']
     for name in fields:
-        lines.append(f'| `{name}` | {getattr(paper, name)!r} | {getattr(robust, name)!r} |')
+        cells = [repr(getattr(p, name)) if p.projection != 'none' or 'floor' not in name
+                 else '(no projection)' for p in (paper, robust)]
+        lines.append(f'| `{name}` | ' + ' | '.join(cells) + ' |')
     lines += ['', 'The robust runs take the rig-dependent settings from `tune` (an open-loop step '
               'of the rig; README, "Profiles"):', '']
     for rig in rigs:
@@ -360,6 +371,10 @@ def write_report(path: Path, results: list[ex.Result], elapsed: float,
                  + f'; kp = {pi[0]:.4g} V/m, ti = {pi[1]:.4g} s, back-calculation tt = ti.', '']
     lines += _simple(results, 'baseline', 'Baseline: PI with back-calculation anti-windup',
                      extra)
+    lines += _simple(results, 'tail', 'The error at long horizons: an offset or a slow tail?', [
+        'Rig A, N = 5, robust, the protocol with steps of 30 s and stretched to 90 s: if the '
+        'error left at the end of the steps were an offset, longer steps would not shrink it.',
+        ''] + _tail_steps(_of(results, 'tail')))
     lines += _simple(results, 'check', 'Check runs (test_results.py reruns them)')
     if figures:
         lines += ['## Figures', '']

@@ -21,12 +21,12 @@ import time
 from typing import Any
 
 from . import analysis, experiments as ex
-from .loop import PROFILES
+from .loop import make_identifier, profile, PROFILES
 from .plant.scenario import load_rig, ScenarioError
 from .report import fmt
 
 EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline',
-               'robustness', 'levers')
+               'robustness', 'levers', 'tail')
 R_VALUES = (1e-2, 1e-4, 0.0)
 HORIZONS = (30, 15, 3)
 PROFILE_NAMES = tuple(PROFILES)
@@ -70,6 +70,7 @@ LEVERS: dict[str, dict[str, Any]] = {
     'without leakage': {'leakage': 0.0},
     'without output averaging': {'average_output': False},
     'model period 1 ms (the sample period)': {'model_period': None},
+    'the law at every sample (the model at 10 ms)': {'hold_command': False},
     'model period 20 ms': {'model_period': 0.02},
     'pole a = 0.9 (not from the time constant)': {'pole': 0.9, 'pole_time_constant': None},
     "c0 = 1e-3 (the paper's, not the static-gain prior)": {'static_gain': None},
@@ -130,10 +131,15 @@ def specs(name: str, duration: float | None = None, pi: tuple[float, float] | No
         return [ex.Spec('levers', config['label'], profile='robust', settings=dict(change),
                         variant=variant, **d, **{k: v for k, v in config.items() if k != 'label'})
                 for variant, change in LEVERS.items() for config in grid(rigs)]
+    if name == 'tail':  # is the error left at long horizons an offset or a slow tail?
+        return [ex.Spec('tail', f'Hp={hp}, {seconds:g} s steps', rig=rigs.a, horizon=hp,
+                        step_duration=seconds, profile='robust')
+                for hp in (3, 30) for seconds in (30.0, 90.0)]
     if name == 'check':
         return [ex.Spec('check', f'A N=5 Hp=3, {CHECK_DURATION:g} s', rig=rigs.a, profile=prof,
                         duration=CHECK_DURATION) for prof in profiles]
-    raise ValueError(f'unknown experiment {name!r}; choose from {", ".join(EXPERIMENTS)}')
+    raise ValueError(f'unknown experiment {name!r}; choose from '
+                     f'{", ".join((*EXPERIMENTS, "check"))}')
 
 
 def _run(item: tuple[int, ex.Spec]) -> tuple[int, ex.Result]:
@@ -146,7 +152,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog='sweep', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('experiments', nargs='*', metavar='EXPERIMENT',
-                        help=f'some of: {" ".join(EXPERIMENTS)} (default: all)')
+                        help=f'some of: {" ".join(EXPERIMENTS)} check (default: all)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write one entry per run')
     parser.add_argument('--report', type=Path, default=Path('docs') / 'results.md',
                         help='markdown report; figures go beside it (default: %(default)s)')
@@ -178,8 +184,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     chosen = args.experiments or [*EXPERIMENTS, 'check']
     for name in chosen:
         if name not in (*EXPERIMENTS, 'check'):
-            print(f'sweep: unknown experiment {name!r}; choose from {" ".join(EXPERIMENTS)}',
-                  file=sys.stderr)
+            print(f'sweep: unknown experiment {name!r}; choose from '
+                  f'{" ".join((*EXPERIMENTS, "check"))}', file=sys.stderr)
             return 2
     bad_duration = args.duration is not None and not args.duration > 0.0
     if args.seeds < 1 or args.processes < 1 or bad_duration:
@@ -187,7 +193,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         rigs = _rigs(args.rig)
-    except ScenarioError as error:
+        if 'robust' in args.profiles:  # tune here: a rig that cannot be tuned stops it now
+            for rig in (rigs.a, rigs.b):
+                loaded = load_rig(rig)
+                settings = profile('robust', **ex.tuned_settings(loaded))
+                make_identifier(settings, ex.DT)
+    except (ScenarioError, ValueError) as error:
         print(f'sweep: {error}', file=sys.stderr)
         return 2
     pi = None

@@ -125,7 +125,7 @@ def fit_step(time: np.ndarray, voltage: np.ndarray, output: np.ndarray,
     initial = float(np.mean(smooth[max(start - 10, 0):start]))
     final = float(np.mean(output[-max(int(0.05 * output.size), 1):]))
     change = final - initial
-    noise = float(np.std(output[:start])) if start > 1 else 0.0
+    noise = float(np.std(np.diff(output))) / math.sqrt(2.0)  # white noise, whatever the drift
     if abs(change) <= max(10.0 * noise, 1e-12):
         raise ValueError(f'the output did not respond to the step (change {change:g} m)')
     progress = (smooth[start:] - initial) / change

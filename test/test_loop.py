@@ -188,3 +188,39 @@ def test_profiles_and_settings_are_checked():
                        ({'model_period': 0.0105}, 'model period')):
         with pytest.raises(ValueError, match=match):
             ClosedLoop(profile('robust', **bad))
+
+
+def test_rig_b_model_drifts_without_the_static_gain_floor_and_the_leak():
+    """
+    Rig B held near rest: the regressor carries no information and the weights drift.
+
+    Without the floor on the static gain and the leak, the model's static gain reaches about
+    40 times the prior and then has the wrong sign, while the floor on Phi holds Phi; the
+    robust profile keeps it between its floor and a few times the prior (docs/results.md).
+    """
+    from sma_laguerre_control import experiments as ex
+    from sma_laguerre_control.sweep import RIG_B_SHAPE
+    spec = ex.Spec('drift', 'B N=2', rig='antagonistic', order=2, seed=1, duration=40.0,
+                   **RIG_B_SHAPE)
+    rig = ex.load_rig('antagonistic')
+    tuned = ex.tuned_settings(rig)
+    gains = {}
+    for name, changes in (('robust', {}), ('bare', {'static_gain_floor': None, 'leakage': 0.0})):
+        loop = ClosedLoop(profile('robust', order=2, u_min=-3.0, **tuned, **changes))
+        result = loop.run(ex.make_plant(spec, rig), ex.reference_of(spec))
+        static = np.linalg.solve(np.eye(2) - loop.filter.A, loop.filter.B)
+        gains[name] = result.weights @ static / tuned['static_gain']
+        assert np.all(result.phi > 0.0)  # the floor on Phi holds either way
+    assert gains['bare'].max() > 20.0 and gains['bare'].min() < 0.0
+    assert gains['robust'].min() >= 0.1 * (1 - 1e-9) and gains['robust'].max() < 3.0
+
+
+def test_without_hold_the_law_acts_between_ticks_on_the_latest_measurement():
+    plant = {'gain': 1.4e-3, 'time_constant': 5.0, 'noise_std': 2e-6, 'seed': 3}
+    held = ClosedLoop(LoopSettings()).run(FirstOrderPlant(**plant), steps((1e-3, 10.0)))
+    free = ClosedLoop(LoopSettings(hold_command=False)).run(FirstOrderPlant(**plant),
+                                                            steps((1e-3, 10.0)))
+    changes = np.nonzero(np.diff(free.command))[0] + 1
+    assert np.any(changes % 10 != 0)  # commands between the ticks
+    assert abs(settled_error(free, 10_000)) < 0.01 * 1e-3  # and it still tracks
+    np.testing.assert_array_equal(held.command[:1], free.command[:1])  # the first tick agrees

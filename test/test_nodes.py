@@ -280,15 +280,19 @@ def test_bad_parameters_are_refused_with_a_reason(tmp_path):
         future = client.call_async(GetParameters.Request(names=['prediction_horizon']))
         assert spin(10.0, future.done)
         assert future.result().values[0].integer_value == 15
-    for name, argument, words in (('controller', 'model_input:=power', ('model_input', 'power')),
-                                  ('identifier', 'model_period:=0.0105',
-                                   ('model period', 'whole number')),
-                                  ('controller', 'control_profile:=fast',
-                                   ('control_profile', 'fast'))):
-        done = subprocess.run([executable(name), '--ros-args', '-p', argument],
+    for name, arguments, words in (
+            ('controller', ['model_input:=power'], ('model_input', 'power')),
+            ('identifier', ['model_period:=0.0105'], ('model period', 'whole number')),
+            ('controller', ['control_profile:=fast'], ('control_profile', 'fast')),
+            ('identifier', ['gain_sign:=0.5'], ('gain_sign', '0.5')),
+            ('controller', ['static_gain:=0.0', 'initial_weights:=[0.001,0.0]'],
+             ('initial_weights', '5 finite numbers')),
+            ('identifier', ['static_gain:=-0.001'], ('projection', 'right side'))):
+        options = [part for argument in arguments for part in ('-p', argument)]
+        done = subprocess.run([executable(name), '--ros-args', *options],
                               env=isolated_environment(domain), capture_output=True, text=True,
                               timeout=60)
-        assert done.returncode == 2, (argument, done.stderr)
+        assert done.returncode == 2, (arguments, done.stderr)
         assert all(word in done.stderr for word in words), done.stderr
         assert 'Traceback' not in done.stderr
 

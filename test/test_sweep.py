@@ -61,6 +61,16 @@ def test_a_rig_file_replaces_the_rig_of_its_kind(tmp_path, capsys):
     broken.write_text('kind: single_wire\n')
     assert sweep.main(['check', '--rig', str(broken), '--report', str(tmp_path / 'r.md')]) == 2
     assert 'broken.yaml' in capsys.readouterr().err
+    # a rig that does not move at its supply limit cannot be tuned: refused before any run
+    weak = tmp_path / 'weak.yaml'
+    text = mine.read_text()
+    start = text.index('supply_limit:')
+    end = text.index('\n', start)
+    weak.write_text(text[:start] + text[start:end].replace('value: 3.0', 'value: 0.3')
+                    + text[end:])
+    assert sweep.main(['check', '--rig', str(weak), '--report', str(tmp_path / 'r.md')]) == 2
+    err = capsys.readouterr().err
+    assert 'did not respond' in err and 'Traceback' not in err
 
 
 @pytest.mark.parametrize('argv', [['table3'], ['--seeds', '0'], ['--duration', '-1']])

@@ -33,7 +33,6 @@ controller publishes nothing.
 
 from __future__ import annotations
 
-from dataclasses import replace
 import math
 import sys
 from time import monotonic
@@ -63,6 +62,8 @@ PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + (
     Param('weights_timeout', 0.5, 'lockstep: wall time to wait for the weights of a sample, s',
           0.001, 60.0),
     Param('phi_min', DEFAULT_PHI_MIN, 'guard: floor on |Phi|', 1e-30, 1.0, read_only=True),
+    Param('hold_command', True, 'hold the command between model ticks; false: the law at every '
+          'sample, from the latest measurement and the state of the last tick', read_only=True),
 )
 TIMED_RING = 64
 """Stamped references held ahead of the sample they are for (lockstep keeps this under 3)."""
@@ -83,8 +84,7 @@ class ControllerNode(ParameterizedNode):
         v = self.values
         self._dt = 1.0 / v['sample_rate']
         try:
-            self.settings = replace(loop_settings(v),
-                                    gain_sign=math.copysign(1.0, v['gain_sign']))
+            self.settings = loop_settings(v)
             self.model = make_model(self.settings, self._dt)
             self.law = make_law(self.settings, self.model, phi_min=v['phi_min'])
             prior = initial_weights(self.settings, self._dt)
@@ -130,7 +130,8 @@ class ControllerNode(ParameterizedNode):
         if self.lockstep:
             self.create_subscription(JointState, 'reference_stamped', self._on_stamped_reference,
                                      SAMPLE_QOS)
-        self._pending: tuple[float, bool] | None = None  # (stamp, model tick) awaiting weights
+        self._pending: tuple[float, bool, float] | None = None  # (stamp, tick, y) to answer
+        self._hold = self.settings.hold_command
         self._pending_since = 0.0
         self._answered = math.nan
         self._previous_stamp = math.nan
@@ -247,21 +248,24 @@ class ControllerNode(ParameterizedNode):
         self._previous_stamp = stamp
         tick = self.model.observe(stamp_nanoseconds(message.header.stamp), message.effort[0],
                                   message.position[0])
-        self._pending = (stamp, tick)
+        self._pending = (stamp, tick, message.position[0])
         self._pending_since = self._received_at
         if not self.lockstep or self._ready(stamp):
             self._compute()
 
     def _compute(self) -> None:
-        stamp, tick = self._pending
+        stamp, tick, measurement = self._pending
         self._pending = None
         if self._weights_stamp != stamp and self.lockstep:
             self.stale_weights += 1
         if self._timed:
             self._take_reference(stamp)
-        if tick:  # between model ticks the command is held
-            model = self.model
+        model = self.model
+        if tick:
             self._command.data = self.law.compute(self.reference, model.output, model.state,
+                                                  self.weights)
+        elif not self._hold:  # else the command is held between model ticks
+            self._command.data = self.law.compute(self.reference, measurement, model.state,
                                                   self.weights)
         self._publisher.publish(self._command)
         self._answered = stamp

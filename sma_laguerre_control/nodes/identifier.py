@@ -60,7 +60,7 @@ class IdentifierNode(ParameterizedNode):
             self.on_change['dead_zone'] = lambda value: setattr(self.rls, 'dead_zone', value)
         self._message = Float64MultiArray()
         weights_layout(self._message, self._order)
-        self._publish_weights(0.0)
+        self._publish_weights()
         self._publisher = self.create_publisher(Float64MultiArray, 'laguerre_weights', SAMPLE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -80,16 +80,18 @@ class IdentifierNode(ParameterizedNode):
         Diagnostics(self, self._report)
 
     def _set_horizon(self, value: int) -> None:
-        """Follow the controller's horizon: the projection keeps Phi at that horizon."""
+        """Keep Phi at this horizon (set it on the controller too: it is not followed)."""
         settings = replace(self.settings, horizon=value)
         constraint = sign_constraint(settings, self._dt, self.rls.initial_weights)
         if constraint is not None:
             self.rls.constrain(*constraint)
         self.settings = settings
 
-    def _publish_weights(self, stamp: float) -> None:
+    def _publish_weights(self, stamp: float | None = None) -> None:
+        """Put the weights in force (and the sample time, if given) into the message."""
         data = self._message.data
-        data[0] = stamp
+        if stamp is not None:
+            data[0] = stamp
         weights = self.rls.weights
         for i in range(self._order):
             data[i + 1] = weights[i]
@@ -113,16 +115,18 @@ class IdentifierNode(ParameterizedNode):
                 if overflow is not None:
                     self.resets += 1
                     self._last_error = str(overflow)
-            error = self.rls.prediction_error
-            self._error_sq += error * error
-            self._error_count += 1
-            if self.rls.forgot:
-                self.forgetting_samples += 1
-        self._publish_weights(stamp_seconds(message.header.stamp))
+                error = self.rls.prediction_error
+                self._error_sq += error * error
+                self._error_count += 1
+                if self.rls.forgot:
+                    self.forgetting_samples += 1
+            self._publish_weights()  # they change at ticks only
+        self._message.data[0] = stamp_seconds(message.header.stamp)
         self._publisher.publish(self._message)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         self.rls.reset()
+        self._publish_weights()
         self.resets += 1
         response.success = True
         response.message = 'identifier reset to its initial weights and covariance'

@@ -37,7 +37,7 @@ FIELDS = {
     'dead_zone': 'dead_zone', 'initial_covariance': 'p0', 'projection': 'projection',
     'projection_floor': 'projection_floor', 'static_gain_floor': 'static_gain_floor',
     'leakage': 'leakage', 'control_weight': 'control_weight', 'voltage_min': 'u_min',
-    'voltage_max': 'u_max',
+    'voltage_max': 'u_max', 'hold_command': 'hold_command',
 }
 """ROS parameter name -> ``LoopSettings`` field."""
 UNSET = {'laguerre_time_constant': 0.0, 'model_period': 0.0, 'static_gain': 0.0,
@@ -58,7 +58,7 @@ MODEL = (
     Param('model_input', 'voltage', 'model input: voltage, or signed squared voltage',
           choices=tuple(m.value for m in ModelInput), read_only=True),
     Param('prediction_horizon', 3, 'Hp, in model periods (paper: 3, 15, 30 samples)', 1, 10000),
-    Param('gain_sign', 1.0, 'expected sign of the plant gain (+1 or -1)', -1.0, 1.0,
+    Param('gain_sign', 1.0, 'expected sign of the plant gain: +1.0 or -1.0', -1.0, 1.0,
           read_only=True),
     Param('static_gain', 1.4e-3, 'static gain of the initial model, m/V (tune gives it); 0: '
           'initial_weights', -1.0, 1.0, read_only=True),
@@ -79,9 +79,9 @@ IDENTIFIER = (
           'the side of the plant (README, Profiles); none: the paper', choices=PROJECTIONS,
           read_only=True),
     Param('projection_floor', 0.01, 'floor on gain_sign Phi, share of that of the initial model',
-          0.0, 1.0, read_only=True),
+          1e-6, 1.0, read_only=True),
     Param('static_gain_floor', 0.1, 'floor on gain_sign times the static gain, share of that of '
-          'the initial model', 0.0, 1.0, read_only=True),
+          'the initial model', 1e-6, 1.0, read_only=True),
     Param('leakage', 1e-3, 'share by which each update pulls the weights towards the initial '
           'ones (0: none, the paper)', 0.0, 0.5),
 )
@@ -133,6 +133,9 @@ def loop_settings(values: Mapping[str, Any]) -> LoopSettings:
         changes['pole'] = UNSET['laguerre_pole']
     if changes.get('static_gain', base.static_gain) is not None:
         changes['c0'] = None
+    if changes.get('gain_sign', base.gain_sign) not in (1.0, -1.0):
+        raise ValueError(f'gain_sign must be +1.0 or -1.0 (the sign of the plant gain), got '
+                         f'{changes["gain_sign"]!r}')
     return replace(base, **changes)
 
 
