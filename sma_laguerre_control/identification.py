@@ -69,11 +69,16 @@ DEFAULT_INITIAL_WEIGHT = 1e-3
 """Default value of c0[0], in output units per model-input unit (m/V by default)."""
 
 
+def default_weights(n: int) -> FloatArray:
+    """Return the documented default c0: ``DEFAULT_INITIAL_WEIGHT`` in c0[0], zeros elsewhere."""
+    weights = np.zeros(n)
+    weights[0] = DEFAULT_INITIAL_WEIGHT
+    return weights
+
+
 def _initial_weights(n: int, c0: ArrayLike | None) -> FloatArray:
     if c0 is None:
-        weights = np.zeros(n)
-        weights[0] = DEFAULT_INITIAL_WEIGHT
-        return weights
+        return default_weights(n)
     weights = np.array(c0, dtype=float).reshape(-1)
     if weights.shape != (n,) or not np.all(np.isfinite(weights)):
         raise ValueError(f'c0 must be {n} finite numbers, got {c0!r}')

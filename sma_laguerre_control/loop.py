@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from .control import (
     DEFAULT_PHI_MIN, horizon_matrices, PredictiveLaw, SATURATED, status_share)
 from .identification import (
-    DirectionalForgettingRLS, ExponentialForgettingRLS, static_gain_weights)
+    default_weights, DirectionalForgettingRLS, ExponentialForgettingRLS, static_gain_weights)
 from .laguerre import laguerre_matrices, LaguerreFilter
 from .model_input import ModelInput
 from .model_rate import ModelState, period_ns, samples_per_tick
@@ -150,15 +150,15 @@ def laguerre_pole(settings: LoopSettings, dt: float) -> float:
     return math.exp(-period / tau)
 
 
-def initial_weights(settings: LoopSettings, dt: float) -> FloatArray | None:
-    """Return the initial weights the settings give (None: the identifier's default)."""
+def initial_weights(settings: LoopSettings, dt: float) -> FloatArray:
+    """Return the initial weights the settings give (static gain, c0, or the default c0)."""
     if settings.c0 is not None and settings.static_gain is not None:
         raise ValueError('give at most one of c0 and static_gain')
     if settings.static_gain is not None:
         return static_gain_weights(settings.static_gain, laguerre_pole(settings, dt),
                                    settings.order)
     if settings.c0 is None:
-        return None
+        return default_weights(settings.order)
     weights = np.array(settings.c0, dtype=float).reshape(-1)
     if weights.shape != (settings.order,) or not np.all(np.isfinite(weights)):
         raise ValueError(f'c0 (initial_weights) must be {settings.order} finite numbers, one per '

@@ -95,11 +95,11 @@ class ModelState:
         self._every = self.samples_per_tick == 1  # every sample is a tick (the paper)
         self._period = (period_ns(sample_period) if self._every
                         else period_ns(model_period or 0.0, 'model period'))
+        self._average_output = bool(average_output)
         self._last: int | None = None
         self._sum = 0.0
-        self._count = 0
-        self._average_output = bool(average_output)
         self._output_sum = 0.0
+        self._count = 0
         self.mean = 0.0
         """The mean model input of the last model period (what drove the filter)."""
         self.output = 0.0

@@ -224,3 +224,29 @@ def test_robust_profile_gets_past_the_thermal_expansion_start():
                                                np.full(30_000, 2e-3))
     assert float(np.mean(result.output[-1000:])) == pytest.approx(2e-3, rel=0.01)
     assert not ((result.status & int(LawStatus.SIGN_VIOLATED)) != 0).any()
+
+
+def test_robust_profile_recovers_from_one_glitched_measurement():
+    """A single sample of 10 m (a bad cable): the robust loop tracks the next steps again.
+
+    (The paper profile's identifier is left with huge weights of the wrong sign and the law
+    at 0 V for good; issue 9 is about refusing such samples in the first place.)
+    """
+    from sma_laguerre_control import analysis, experiments as ex
+
+    class Glitch:
+        def __init__(self, plant, at):
+            self.plant, self.at, self.k = plant, at, 0
+
+        def step(self, u, dt):
+            y = self.plant.step(u, dt)
+            self.k += 1
+            return 10.0 if self.k == self.at else y
+
+    spec = ex.Spec('glitch', 'A', duration=120.0)
+    reference = ex.reference_of(spec)
+    result = ClosedLoop(profile('robust')).run(Glitch(ex.make_plant(spec), 45_000), reference)
+    rows = analysis.steps(result.time, reference, result.output)
+    for step in rows[2:]:  # the steps after the one the glitch hit
+        assert step.final == pytest.approx(step.reference, rel=0.01)
+    assert np.all((result.command >= 0.0) & (result.command <= 3.0))

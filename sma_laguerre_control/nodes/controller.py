@@ -47,7 +47,6 @@ from .common import (
     wall_timer, WARN)
 from .settings import CONTROL_PROFILE, loop_settings, MODEL, profile_defaults
 from ..control import DEFAULT_PHI_MIN, LawStatus
-from ..identification import DEFAULT_INITIAL_WEIGHT
 from ..loop import initial_weights, laguerre_pole, make_law, make_model
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + (
@@ -105,11 +104,7 @@ class ControllerNode(ParameterizedNode):
             'weights_timeout': lambda value: None,
         })
         order = self.settings.order
-        if prior is None:
-            self.weights = np.zeros(order)
-            self.weights[0] = DEFAULT_INITIAL_WEIGHT
-        else:
-            self.weights = np.array(prior, dtype=float)
+        self.weights = np.array(prior, dtype=float)  # until the identifier's arrive
         self._weights_stamp = math.nan
         self.reference = v['initial_reference']
         self.lockstep = v['time_mode'] == 'lockstep'
