@@ -33,7 +33,7 @@ from .identification import (
     default_weights, DirectionalForgettingRLS, ExponentialForgettingRLS, static_gain_weights)
 from .laguerre import laguerre_matrices, LaguerreFilter
 from .model_input import ModelInput
-from .model_rate import ModelState, period_ns, samples_per_tick
+from .model_rate import ModelState, period_ns, sample_stamp_ns, samples_per_tick
 
 FloatArray = NDArray[np.float64]
 
@@ -182,7 +182,7 @@ def sign_constraint(settings: LoopSettings, dt: float,
     ``static_gain_floor`` times the values of the initial weights. Condition 45 needs the first;
     the paper notes that the static gain must have the plant's sign too, and without the second
     a model of rig B drifted to a static gain 40 times the plant's and then of the wrong sign,
-    with Phi held up by the first (docs/results.md, "Robustness"). With one weight the two are
+    with Phi held up by the first (test_loop.py reproduces it). With one weight the two are
     the same constraint, and the tighter floor is kept. Refuses initial weights whose gains
     have the wrong sign: the projection would hold the estimate on the wrong side.
     """
@@ -320,7 +320,7 @@ class ClosedLoop:
         The model state takes the last command (the input applied over this sample); at a model
         tick the identifier updates and the law computes u_k, else the command is held.
         """
-        stamp = int(round(self.samples * self.dt * 1e9))  # as the lockstep plant stamps it
+        stamp = sample_stamp_ns(self.samples, self.dt)  # as the lockstep plant stamps it
         self.samples += 1
         model = self.model
         if model.observe(stamp, self.command, measurement):

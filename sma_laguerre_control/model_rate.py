@@ -21,8 +21,9 @@ Decisions (tested in test_model_rate.py):
   clamping by the driver, as in the paper's anti-windup argument). With a period of one sample
   this is the paper's ``l_k = A l_(k-1) + B m(u_(k-1))``, to the bit.
 - **The law acts at ticks only and the command is held in between**, as the robustness study
-  did; Hp counts model ticks. Acting every sample with the state of the last tick was measured
-  against it (docs/results.md, "Model period").
+  did; Hp counts model ticks. Acting every sample with the state of the last tick
+  (``LoopSettings.hold_command`` off) was measured against it: more chatter (docs/results.md,
+  "Levers").
 """
 
 from __future__ import annotations
@@ -43,6 +44,11 @@ def period_ns(seconds: float, what: str = 'period') -> int:
     if value < 1:
         raise ValueError(f'{what} must be at least 1 ns, got {seconds!r} s')
     return value
+
+
+def sample_stamp_ns(k: int, sample_period: float) -> int:
+    """Return the stamp of sample k in integer nanoseconds, as the lockstep plant stamps it."""
+    return int(round(k * sample_period * 1e9))
 
 
 def samples_per_tick(sample_period: float, model_period: float | None) -> int:

@@ -45,9 +45,9 @@ from .common import (
     ConfigurationError, Diagnostics, ERROR, main_for, OK, Param, ParameterizedNode,
     read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_nanoseconds, stamp_seconds,
     wall_timer, WARN)
-from .settings import CONTROL_PROFILE, loop_settings, MODEL, profile_defaults
+from .settings import CONTROL_PROFILE, describe, loop_settings, MODEL, profile_defaults
 from ..control import DEFAULT_PHI_MIN, LawStatus
-from ..loop import initial_weights, laguerre_pole, make_law, make_model
+from ..loop import initial_weights, make_law, make_model
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + (
     Param('control_weight', 0.0, 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', 0.0, 1e6),
@@ -103,7 +103,6 @@ class ControllerNode(ParameterizedNode):
             'measurement_timeout': lambda value: None,
             'weights_timeout': lambda value: None,
         })
-        order = self.settings.order
         self.weights = np.array(prior, dtype=float)  # until the identifier's arrive
         self._weights_stamp = math.nan
         self.reference = v['initial_reference']
@@ -143,10 +142,8 @@ class ControllerNode(ParameterizedNode):
         self._latency_sum = 0.0
         self._received_at = monotonic()  # the watchdog counts from here until the first sample
         wall_timer(self, 0.05, self._watchdog)
-        self.get_logger().info(
-            f'{v["control_profile"]} profile: pole {laguerre_pole(self.settings, self._dt):.6g} '
-            f'at a model period of {self.model.period:g} s, N = {order}, '
-            f'Hp = {self.law.horizon} model periods')
+        self.get_logger().info(describe(v['control_profile'], self.settings, self.model.period,
+                                        self._dt))
         Diagnostics(self, self._report)
 
     def _set_band(self, low: float, high: float) -> None:

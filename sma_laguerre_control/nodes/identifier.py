@@ -30,8 +30,9 @@ from std_srvs.srv import Trigger
 from .common import (
     ConfigurationError, Diagnostics, ERROR, main_for, OK, ParameterizedNode, SAMPLE_QOS,
     SHARED, stamp_nanoseconds, stamp_seconds, WARN, weights_layout)
-from .settings import CONTROL_PROFILE, IDENTIFIER, loop_settings, MODEL, profile_defaults
-from ..loop import laguerre_pole, make_identifier, make_model, sign_constraint
+from .settings import (
+    CONTROL_PROFILE, describe, IDENTIFIER, loop_settings, MODEL, profile_defaults)
+from ..loop import make_identifier, make_model, sign_constraint
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + IDENTIFIER
 
@@ -60,7 +61,7 @@ class IdentifierNode(ParameterizedNode):
             self.on_change['dead_zone'] = lambda value: setattr(self.rls, 'dead_zone', value)
         self._message = Float64MultiArray()
         weights_layout(self._message, self._order)
-        self._publish_weights()
+        self._copy_weights()
         self._publisher = self.create_publisher(Float64MultiArray, 'laguerre_weights', SAMPLE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -73,10 +74,8 @@ class IdentifierNode(ParameterizedNode):
         self._error_sq = 0.0
         self._error_count = 0
         self._last_error = ''
-        self.get_logger().info(
-            f'{v["control_profile"]} profile: pole {laguerre_pole(self.settings, self._dt):.6g} '
-            f'at a model period of {self.model.period:g} s, N = {self._order}, '
-            f'projection {self.settings.projection}, leakage {self.rls.leakage:g}')
+        self.get_logger().info(describe(v['control_profile'], self.settings, self.model.period,
+                                        self._dt))
         Diagnostics(self, self._report)
 
     def _set_horizon(self, value: int) -> None:
@@ -87,11 +86,9 @@ class IdentifierNode(ParameterizedNode):
             self.rls.constrain(*constraint)
         self.settings = settings
 
-    def _publish_weights(self, stamp: float | None = None) -> None:
-        """Put the weights in force (and the sample time, if given) into the message."""
+    def _copy_weights(self) -> None:
+        """Put the weights in force into the message (the sample time is set per sample)."""
         data = self._message.data
-        if stamp is not None:
-            data[0] = stamp
         weights = self.rls.weights
         for i in range(self._order):
             data[i + 1] = weights[i]
@@ -120,13 +117,13 @@ class IdentifierNode(ParameterizedNode):
                 self._error_count += 1
                 if self.rls.forgot:
                     self.forgetting_samples += 1
-            self._publish_weights()  # they change at ticks only
+            self._copy_weights()  # they change at ticks only
         self._message.data[0] = stamp_seconds(message.header.stamp)
         self._publisher.publish(self._message)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         self.rls.reset()
-        self._publish_weights()
+        self._copy_weights()
         self.resets += 1
         response.success = True
         response.message = 'identifier reset to its initial weights and covariance'

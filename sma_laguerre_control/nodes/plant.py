@@ -27,6 +27,7 @@ from std_msgs.msg import Float64
 from .common import (
     CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, executor_for, main_for, OK, Param,
     ParameterizedNode, SAMPLE_QOS, SHARED, spin_once, WARN)
+from ..model_rate import sample_stamp_ns
 from ..plant import AntagonisticPair, load_disturbances, load_rig, ScenarioError, SingleWire
 
 PARAMS = SHARED + (
@@ -144,7 +145,7 @@ class PlantNode(ParameterizedNode):
     def _publish_sample(self, x: float) -> None:
         message = self._message
         if self.lockstep:
-            nanoseconds = int(round(self.samples * self.dt * 1e9))
+            nanoseconds = sample_stamp_ns(self.samples, self.dt)  # as the offline loop
             stamp = message.header.stamp
             stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
             self._clock_message.clock = stamp

@@ -30,7 +30,7 @@ from std_msgs.msg import Float64
 
 from .common import (
     ConfigurationError, Diagnostics, LATCHED_QOS, main_for, OK, Param, ParameterizedNode,
-    SAMPLE_QOS, SHARED, stamp_seconds, wall_timer)
+    SAMPLE_QOS, SHARED, stamp_nanoseconds, stamp_seconds, wall_timer)
 from ..plant.scenario import load_reference, ReferenceProfile, ScenarioError
 
 PARAMS = (
@@ -93,7 +93,7 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self.elapsed = stamp - self._start
         value = self.profile.value(self.elapsed + self._dt)
         if self._stamped is not None:
-            nanoseconds = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+            nanoseconds = stamp_nanoseconds(message.header.stamp)
             if first:  # the first sample's own reference, which nothing announced before it
                 self._publish_stamped(nanoseconds, self.profile.value(0.0))
             self._publish_stamped(nanoseconds + self._dt_ns, value)

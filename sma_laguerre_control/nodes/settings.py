@@ -20,7 +20,7 @@ from dataclasses import replace
 from typing import Any
 
 from .common import Param, SHARED
-from ..loop import ALGORITHMS, LoopSettings, profile, PROFILES, PROJECTIONS
+from ..loop import ALGORITHMS, laguerre_pole, LoopSettings, profile, PROFILES, PROJECTIONS
 from ..model_input import ModelInput
 
 CONTROL_PROFILE = Param('control_profile', 'robust',
@@ -86,6 +86,13 @@ IDENTIFIER = (
           'ones (0: none, the paper)', 0.0, 0.5),
 )
 """The identifier's own settings."""
+
+
+def describe(profile_name: str, settings: LoopSettings, period: float, dt: float) -> str:
+    """Return the start-up log line of a node that holds the model (identifier, controller)."""
+    return (f'{profile_name} profile: pole {laguerre_pole(settings, dt):.6g} at a model period '
+            f'of {period:g} s, N = {settings.order}, Hp = {settings.horizon} model periods, '
+            f'projection {settings.projection}, leakage {settings.leakage:g}')
 
 
 def to_ros(name: str, value: Any) -> Any:
