@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from . import analysis
+from . import analysis, sample_guard
 from .control import LawStatus, PIController, SATURATED, status_share
 from .loop import ClosedLoop, profile
 from .plant import AntagonisticPair, MeasuredPlant, SingleWire
@@ -97,6 +97,10 @@ class Result:
     chatter: analysis.Chatter | None = None
     projections: int = 0
     """Identifier updates the sign projection moved (robust profile)."""
+    guarded_samples: int = 0
+    """Samples the sample guard found bad (0 on a clean sensor: the guard changed nothing)."""
+    outliers: int = 0
+    """Identifier updates skipped for an a-priori error beyond ``error_bound``."""
 
     def entry(self) -> dict[str, Any]:
         """Return the sweep --json entry."""
@@ -113,7 +117,8 @@ class Result:
                 'identifier_resets': self.identifier_resets, 'rig': s.rig,
                 'profile': s.profile if s.controller != 'pi' else None, 'seed': s.seed,
                 'projections': self.projections, 'variant': s.variant or None,
-                'step_duration': s.step_duration,
+                'step_duration': s.step_duration, 'guarded_samples': self.guarded_samples,
+                'outliers': self.outliers,
                 **(self.chatter.as_dict() if self.chatter else {})}
 
 
@@ -199,6 +204,7 @@ def run(spec: Spec) -> Result:
     error_variance = math.nan
     resets = 0
     projections = 0
+    guarded = outliers = 0
     if spec.controller == 'pi':
         kp, ti = spec.pi
         signals = run_pi(plant, reference, PIController(kp, ti, DT, u_min, u_max))
@@ -210,10 +216,11 @@ def run(spec: Spec) -> Result:
                            control_weight=r, u_min=u_min, u_max=u_max, algorithm=spec.algorithm,
                            forgetting=spec.forgetting, model_input=spec.model_input,
                            **{**tuned, **spec.settings})
-        loop = ClosedLoop(settings, DT)
+        loop = ClosedLoop(settings, DT, sample_guard.for_rig(rig.kind))
         result = loop.run(plant, reference)
         resets = loop.identifier_resets
         projections = loop.identifier.projections
+        guarded, outliers = loop.guard.bad_samples, loop.identifier.outliers
         signals = {'output': result.output, 'command': result.command,
                    'status': result.status}
         weights = result.weights
@@ -236,7 +243,8 @@ def run(spec: Spec) -> Result:
             kept['weights'] = weights[::stride]
     return Result(spec, rows, m, unstable, saturated, violated, error_variance, peak, burst,
                   [float(c) for c in weights[-1]] if weights.size else [],
-                  clock.perf_counter() - start, resets, kept, chatter, projections)
+                  clock.perf_counter() - start, resets, kept, chatter, projections, guarded,
+                  outliers)
 
 
 def pi_tuning(rig: str = 'single_wire') -> tuple[float, float, dict[str, float]]:

@@ -111,6 +111,14 @@ def _readonly(array: FloatArray) -> FloatArray:
     return view
 
 
+OUTLIER_RESET = 100
+"""Consecutive updates skipped for their a-priori error after which the identifier resets."""
+
+
+class OutlierError(ValueError):
+    """An a-priori error beyond the identifier's bound: the update was skipped."""
+
+
 class _RecursiveLeastSquares:
     """State and read access shared by the two algorithms."""
 
@@ -143,6 +151,13 @@ class _RecursiveLeastSquares:
         self.projected = False
         """Whether the last update was projected."""
         self._leakage = 0.0
+        self.error_bound = math.inf
+        """A-priori errors beyond this (m) never reach P and C: the sample is skipped and
+        counted in ``outliers``; ``OUTLIER_RESET`` of them in a row reset the identifier (its
+        model no longer predicts the plant at all)."""
+        self.outliers = 0
+        """Updates skipped for an a-priori error beyond ``error_bound``, since creation."""
+        self._outlier_run = 0
 
     def constrain(self, normals: ArrayLike | None, floors: ArrayLike = 0.0) -> None:
         """
@@ -308,14 +323,25 @@ class _RecursiveLeastSquares:
         Update as ``update``; if P or the weights overflowed, reset() and return the error.
 
         The policy the loop and the identifier node share: an overflow (exponential forgetting
-        only) starts the identification afresh instead of stopping it. ValueError (a refused
-        sample) still propagates. Returns None after a normal update.
+        only) starts the identification afresh instead of stopping it. An a-priori error beyond
+        ``error_bound`` skips the update (``outliers``); ``OUTLIER_RESET`` in a row reset the
+        identifier and return that error. ValueError (a refused sample) still propagates.
+        Returns None after a normal or a skipped update.
         """
         try:
             self.update(regressor, y)
+        except OutlierError as error:
+            self.outliers += 1
+            self._outlier_run += 1
+            if self._outlier_run >= OUTLIER_RESET:
+                self._outlier_run = 0
+                self.reset()
+                return error
+            return None
         except FloatingPointError as error:
             self.reset()
             return error
+        self._outlier_run = 0
         return None
 
     def reset(self) -> None:
@@ -340,6 +366,10 @@ class _RecursiveLeastSquares:
             raise ValueError(
                 f'identification refused a non-finite sample (y={y!r}, regressor={regressor!r});'
                 ' weights and covariance are unchanged')
+        if abs(error) > self.error_bound:
+            self._error = error
+            raise OutlierError(f'a-priori error {error:.3g} m beyond the bound of '
+                               f'{self.error_bound:g} m: update skipped')
         return error
 
     def _rank_one_update(self, regressor: FloatArray, error: float, forgetting: float) -> None:

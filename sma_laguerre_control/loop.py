@@ -34,6 +34,7 @@ from .identification import (
 from .laguerre import laguerre_matrices, LaguerreFilter
 from .model_input import ModelInput
 from .model_rate import ModelState, period_ns, sample_stamp_ns, samples_per_tick
+from .sample_guard import BAD, FAULT, GuardSettings, SampleGuard
 
 FloatArray = NDArray[np.float64]
 
@@ -108,12 +109,16 @@ class LoopSettings:
     """'voltage' or 'squared'."""
     identify: bool = True
     """False freezes the weights at c0 (a fixed, possibly wrong, model)."""
+    error_bound: float | None = 0.01
+    """A-priori identification errors beyond this, m, never reach P and C (twice rig A's
+    stroke: a model that far off, or such a sample, is not one to learn from); None: off (the
+    paper: its loop at 1 kHz has a-priori errors beyond 1 cm while it learns)."""
 
 
 PROFILES: dict[str, dict[str, Any]] = {
     'paper': {'pole': 0.9, 'pole_time_constant': None, 'model_period': None,
               'average_output': False, 'static_gain': None, 'projection': 'none',
-              'leakage': 0.0},
+              'leakage': 0.0, 'error_bound': None},
     'robust': {},
 }
 """
@@ -230,6 +235,7 @@ def make_identifier(settings: LoopSettings,
     else:
         raise ValueError(f'algorithm must be one of {ALGORITHMS}, got {settings.algorithm!r}')
     identifier.leakage = settings.leakage
+    identifier.error_bound = math.inf if settings.error_bound is None else settings.error_bound
     constraint = sign_constraint(settings, dt, identifier.weights)
     if constraint is not None:
         identifier.constrain(*constraint)
@@ -250,6 +256,56 @@ def make_law(settings: LoopSettings, model: ModelState,
                          settings.control_weight, settings.u_min, settings.u_max,
                          model_input=model.model_input, phi_min=phi_min,
                          gain_sign=settings.gain_sign)
+
+
+AT_TICK = 0
+"""SampleFront.observe: the law computes from the model output of the tick."""
+LATEST = 1
+"""The law computes from the latest measurement, between ticks (``hold_command`` off)."""
+HOLD = 2
+"""The command is held."""
+SAFE = 3
+"""A sensor fault: the safe command."""
+
+
+class SampleFront:
+    """
+    What each sample does before the identifier and the law, in one place.
+
+    The offline loop, the identifier node and the controller node run this same object on the
+    same samples: the sample guard judges (y, u) (``sample_guard``), the model state takes the
+    values to use, and ``observe`` returns what the law does with the sample (AT_TICK, LATEST,
+    HOLD, SAFE); ``identify`` says whether the identifier updates on it (a model tick whose
+    period held no bad sample).
+    """
+
+    def __init__(self, model: ModelState, guard: SampleGuard, hold_command: bool) -> None:
+        self.model = model
+        self.guard = guard
+        self._between = HOLD if hold_command else LATEST
+        self.identify = False
+        self.status = 0
+
+    def observe(self, stamp_ns: int, measurement: float, applied: float) -> int:
+        """Take one sample (stamp, y m, u V applied over the period before it)."""
+        guard = self.guard
+        status = guard.check(measurement, applied)
+        self.status = status
+        tick = self.model.observe(stamp_ns, guard.applied, guard.measurement)
+        self.identify = tick and guard.clean_period
+        if tick:
+            guard.tick()
+        if status == FAULT:
+            return SAFE
+        if status == BAD:
+            return HOLD
+        return AT_TICK if tick else self._between
+
+
+def make_front(settings: LoopSettings, dt: float,
+               guard: GuardSettings | None = None) -> SampleFront:
+    """Return the guard and the model state of ``settings`` (the nodes' and the loop's)."""
+    return SampleFront(make_model(settings, dt), SampleGuard(guard, dt), settings.hold_command)
 
 
 @dataclass
@@ -293,15 +349,20 @@ class ClosedLoop:
         The controller settings (default: the robust profile).
     dt:
         The sample period, s (the paper: 1 ms).
+    guard:
+        The sample guard's bounds (default: ``GuardSettings()``, rig A's).
 
     """
 
-    def __init__(self, settings: LoopSettings | None = None, dt: float = 1e-3) -> None:
+    def __init__(self, settings: LoopSettings | None = None, dt: float = 1e-3,
+                 guard: GuardSettings | None = None) -> None:
         self.settings = settings or LoopSettings()
         self.dt = float(dt)
         period_ns(dt, 'sample period dt')  # refuses what is not a positive finite time
         s = self.settings
-        self.model = make_model(s, self.dt)
+        self.front = make_front(s, self.dt, guard)
+        self.guard = self.front.guard
+        self.model = self.front.model
         self.filter = self.model.filter
         self.model_input = self.model.model_input
         self.identifier = make_identifier(s, self.dt)
@@ -317,21 +378,25 @@ class ClosedLoop:
         """
         Run one sample; return the command to apply over the next one.
 
-        The model state takes the last command (the input applied over this sample); at a model
-        tick the identifier updates and the law computes u_k, else the command is held.
+        The sample guard judges the sample and the model state takes the last command (the
+        input applied over this sample), ``SampleFront``; at a model tick the identifier
+        updates and the law computes u_k, else the command is held.
         """
         stamp = sample_stamp_ns(self.samples, self.dt)  # as the lockstep plant stamps it
         self.samples += 1
         model = self.model
-        if model.observe(stamp, self.command, measurement):
-            if self.settings.identify and self.identifier.update_or_reset(model.state,
-                                                                          model.output):
-                self.identifier_resets += 1  # P overflowed (exponential forgetting): afresh
+        action = self.front.observe(stamp, measurement, self.command)
+        if self.front.identify and self.settings.identify:
+            if self.identifier.update_or_reset(model.state, model.output):
+                self.identifier_resets += 1  # P overflowed, or the model predicts nothing
+        if action == AT_TICK:
             self.command = self.law.compute(reference, model.output, model.state,
                                             self.identifier.weights)
-        elif not self.settings.hold_command:
+        elif action == LATEST:
             self.command = self.law.compute(reference, measurement, model.state,
                                             self.identifier.weights)
+        elif action == SAFE:
+            self.command = self.law.safe_output
         return self.command
 
     def run(self, plant: Plant, reference: ArrayLike) -> LoopResult:

@@ -20,6 +20,14 @@ Decisions (tested in test_model_rate.py):
   inputs actually applied over the samples since the previous tick (after saturation and any
   clamping by the driver, as in the paper's anti-windup argument). With a period of one sample
   this is the paper's ``l_k = A l_(k-1) + B m(u_(k-1))``, to the bit.
+- **A missed sample** (realtime, on a loaded computer): the plant stamps samples on the grid of
+  sample periods and integrates over the periods it missed with the command it held, so a
+  sample whose stamp is n periods after the previous one carries an input applied for n
+  periods. It counts n times in the period's mean input, and with a model period of one
+  sample the filter advances n times with it; when a gap spans several model ticks the filter
+  advances once per elapsed model period with the mean. The Laguerre state thus follows the
+  time the inputs were applied for, in the identifier and the controller alike (both see the
+  same stamps). Lockstep and the offline loop never have gaps: their path is unchanged.
 - **The law acts at ticks only and the command is held in between**, as the robustness study
   did; Hp counts model ticks. Acting every sample with the state of the last tick
   (``LoopSettings.hold_command`` off) was measured against it: more chatter (docs/results.md,
@@ -99,6 +107,11 @@ class ModelState:
         self.model_input = ModelInput.parse(model_input)
         self.samples_per_tick = samples_per_tick(sample_period, model_period)
         self._every = self.samples_per_tick == 1  # every sample is a tick (the paper)
+        self._sample = period_ns(sample_period)
+        self._gap_limit = self._sample + self._sample // 2  # beyond: a missed sample
+        self._previous: int | None = None
+        self.missed = 0
+        """Sample periods missed (gaps in the stamps), since creation."""
         self._period = (period_ns(sample_period) if self._every
                         else period_ns(model_period or 0.0, 'model period'))
         self._average_output = bool(average_output)
@@ -106,6 +119,7 @@ class ModelState:
         self._sum = 0.0
         self._output_sum = 0.0
         self._count = 0
+        self._extra = 0
         self.mean = 0.0
         """The mean model input of the last model period (what drove the filter)."""
         self.output = 0.0
@@ -123,7 +137,12 @@ class ModelState:
 
     def observe(self, stamp_ns: int, applied: float, measurement: float = 0.0) -> bool:
         """Add the input applied over the sample ending at stamp_ns; True at a model tick."""
-        self._sum += self.model_input.to_model(applied)
+        previous = self._previous
+        self._previous = stamp_ns
+        if previous is not None and stamp_ns - previous > self._gap_limit:
+            return self._observe_gap(stamp_ns, previous, applied, measurement)
+        model = self.model_input.to_model(applied)
+        self._sum += model
         self._output_sum += measurement
         self._count += 1
         if not self._every:
@@ -131,18 +150,50 @@ class ModelState:
             if index == self._last:
                 return False
             self._last = index
+        self._tick(measurement, 1)
+        return True
+
+    def _tick(self, measurement: float, advances: int) -> None:
         self.mean = self._sum / self._count
-        self.output = self._output_sum / self._count if self._average_output else measurement
+        self.output = (self._output_sum / self._outputs() if self._average_output
+                       else measurement)
         self._sum = 0.0
         self._output_sum = 0.0
         self._count = 0
-        self.filter.advance(self.mean)
+        for _ in range(advances):
+            self.filter.advance(self.mean)
+
+    def _outputs(self) -> int:
+        return self._count - self._extra
+
+    def _observe_gap(self, stamp_ns: int, previous: int, applied: float,
+                     measurement: float) -> bool:
+        """Take a sample n > 1 periods after the previous one (see the module docstring)."""
+        periods = (stamp_ns - previous + self._sample // 2) // self._sample
+        self.missed += periods - 1
+        self._sum += periods * self.model_input.to_model(applied)
+        self._output_sum += measurement
+        self._count += periods
+        self._extra += periods - 1  # counted in the input's mean, not in the output's
+        if self._every:
+            self._tick(measurement, periods)
+            self._extra = 0
+            return True
+        index = stamp_ns // self._period
+        if index == self._last:
+            return False
+        ticks = 1 if self._last is None else index - self._last
+        self._last = index
+        self._tick(measurement, ticks)
+        self._extra = 0
         return True
 
     def reset(self) -> None:
         """Zero the state and forget the period under way."""
         self.filter.reset()
         self._last = None
+        self._previous = None
+        self._extra = 0
         self._sum = 0.0
         self._output_sum = 0.0
         self._count = 0

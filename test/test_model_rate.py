@@ -78,3 +78,30 @@ def test_reset_forgets_the_period_under_way():
     assert not state.state.any()
     assert state.observe(5 * MS, 1.0)  # the first sample after a reset is a tick
     assert state.mean == 1.0
+
+
+def test_a_missed_sample_advances_the_state_by_the_periods_its_input_was_applied():
+    """A sample 3 periods after the last counts its input 3 times (as in the identifier)."""
+    # every sample a tick: the gapped state equals the state of the gap-free run
+    gapped = ModelState(LaguerreFilter(0.9, 3), 'voltage', 1e-3)
+    full = ModelState(LaguerreFilter(0.9, 3), 'voltage', 1e-3)
+    for k in range(5):
+        gapped.observe(k * 1_000_000, 1.0)
+        full.observe(k * 1_000_000, 1.0)
+    assert gapped.observe(7 * 1_000_000, 2.0)  # samples 5 and 6 missed
+    for k in (5, 6, 7):
+        full.observe(k * 1_000_000, 2.0)
+    np.testing.assert_allclose(gapped.state, full.state, rtol=1e-15)
+    assert gapped.missed == 2 and full.missed == 0
+    # a model period of 10 samples: the mean input weighs the missed periods
+    gapped = ModelState(LaguerreFilter(0.9, 3), 'voltage', 1e-3, 0.01)
+    full = ModelState(LaguerreFilter(0.9, 3), 'voltage', 1e-3, 0.01)
+    for k in range(1, 5):
+        gapped.observe(k * 1_000_000, 1.0)
+    gapped.observe(10 * 1_000_000, 3.0)  # 6 periods of 3 V in one sample: the tick
+    for k in range(1, 5):
+        full.observe(k * 1_000_000, 1.0)
+    for k in range(5, 11):
+        full.observe(k * 1_000_000, 3.0)
+    assert gapped.mean == pytest.approx(full.mean) and gapped.mean != 1.0
+    np.testing.assert_allclose(gapped.state, full.state, rtol=1e-12)
