@@ -160,6 +160,7 @@ class ModelState:
         self._sum = 0.0
         self._output_sum = 0.0
         self._count = 0
+        self._extra = 0
         for _ in range(advances):
             self.filter.advance(self.mean)
 
@@ -177,7 +178,6 @@ class ModelState:
         self._extra += periods - 1  # counted in the input's mean, not in the output's
         if self._every:
             self._tick(measurement, periods)
-            self._extra = 0
             return True
         index = stamp_ns // self._period
         if index == self._last:
@@ -185,7 +185,6 @@ class ModelState:
         ticks = 1 if self._last is None else index - self._last
         self._last = index
         self._tick(measurement, ticks)
-        self._extra = 0
         return True
 
     def reset(self) -> None:

@@ -105,3 +105,15 @@ def test_a_missed_sample_advances_the_state_by_the_periods_its_input_was_applied
         full.observe(k * 1_000_000, 3.0)
     assert gapped.mean == pytest.approx(full.mean) and gapped.mean != 1.0
     np.testing.assert_allclose(gapped.state, full.state, rtol=1e-12)
+
+
+def test_gaps_between_ticks_leave_the_next_periods_means_right():
+    """A gap inside a model period, then gap-free periods: each mean is its own period's."""
+    state = ModelState(LaguerreFilter(0.9, 3), 'voltage', 1e-3, 0.01, average_output=True)
+    state.observe(0, 0.0, 0.0)
+    state.observe(1_000_000, 1.0, 1.0)
+    state.observe(5_000_000, 1.0, 1.0)  # 3 samples missed, within the period
+    for k in range(6, 40):
+        if state.observe(k * 1_000_000, 2.0, 2.0) and k >= 20:
+            assert state.mean == 2.0 and state.output == 2.0, k
+    assert state.missed == 3
