@@ -13,6 +13,9 @@
     laguerre_time_constant: 7.7   # s
     model_period: 0.01            # s
     static_gain: 0.00054          # m/V
+    # Sample guard (identifier and controller alike): the rig's physical range, m.
+    measurement_min: -0.003
+    measurement_max: 0.003
 
 plant:
   ros__parameters:

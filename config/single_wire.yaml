@@ -15,6 +15,9 @@
     laguerre_time_constant: 5.0   # s: dead time + time constant of the step
     model_period: 0.01            # s
     static_gain: 0.0014           # m/V: the step's stroke per volt
+    # Sample guard (identifier and controller alike): the rig's physical range, m.
+    measurement_min: -0.001
+    measurement_max: 0.006
 
 plant:
   ros__parameters:

@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -207,6 +207,92 @@ def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path
     assert projected and projected[-1] > 0  # the projection worked, and it is reported
 
 
+@contextmanager
+def busy(processes=6):
+    """Keep the cores busy with CPU-bound processes (a build, a browser, another simulation)."""
+    import sys
+    loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+             for _ in range(processes)]
+    try:
+        yield
+    finally:
+        for loop in loops:
+            loop.kill()
+            loop.wait()
+
+
+def test_lockstep_under_load_is_the_offline_loop_bit_for_bit(tmp_path):
+    """
+    Six CPU-bound processes beside the graph change nothing: every sample is the offline one.
+
+    Before, a loaded machine let wall-clock timeouts run samples on other weights and
+    references, and the recorder's keep-last history dropped messages (MSSE 13.6 % against
+    0.7 %).
+    """
+    from sma_laguerre_control.loop import LoopSettings
+    with busy(6), Graph(121, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
+        signals = lockstep_steps(graph, tmp_path / 'bag')
+    for topic in ('/joint_states', '/voltage_command', '/laguerre_weights'):
+        assert signals.topics[topic] == 3001, (topic, signals.topics)
+    offline = offline_steps(LoopSettings())
+    np.testing.assert_array_equal(signals.output[:3000], offline.output)
+    np.testing.assert_array_equal(signals.applied[1:], offline.command)
+    np.testing.assert_array_equal(signals.weights[:3000], offline.weights)
+
+
+def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
+    """
+    A realtime wire does not slow down when the computer does; without commands it cools.
+
+    Six CPU-bound processes beside the plant: it misses timer ticks, and integrates over them.
+    Each sample (stamp, y, effort) must be what the rig gives after the wall time its stamp
+    says, driven by the efforts received; 3 V for 4 s, then the "controller" stops: 0 V after
+    ``command_timeout``. Before, the wire advanced one period per tick (64 % of real time).
+    """
+    from sma_laguerre_control.plant import load_rig, SingleWire
+    domain = 122
+    samples = []
+
+    def on_sample(message):
+        stamp = message.header.stamp
+        samples.append((stamp.sec * 1_000_000_000 + stamp.nanosec, message.position[0],
+                        message.effort[0]))
+
+    with busy(6), Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        graph.start('plant', {'command_timeout': 0.1})
+        node.create_subscription(JointState, 'joint_states', on_sample, 1000)
+        command = node.create_publisher(Float64, 'voltage_command', 10)
+        assert spin(60.0, lambda: len(samples) > 100)
+        end = time.monotonic() + 4.0
+        while time.monotonic() < end:
+            command.publish(Float64(data=3.0))
+            spin(0.01)
+        last_command = node.get_clock().now().nanoseconds
+        spin(6.0)
+        codes = graph.stop()
+        assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
+    stamps, measured, effort = (np.array(column) for column in zip(*samples))
+    periods = np.diff(stamps) / 1e6
+    assert np.all(periods == np.round(periods)) and periods.min() >= 1  # whole periods
+    heated = np.nonzero(effort == 3.0)[0]
+    assert heated.size > 1000 and np.all(effort[heated[-1] + 1:] == 0.0)
+    cut = stamps[heated[-1] + 1] - last_command
+    assert cut < 0.5e9, cut  # 0 V within command_timeout (and the load's latency)
+    rig = SingleWire(load_rig('single_wire'))
+    truth = [rig.displacement]
+    for n, u in zip(periods.astype(int), effort[1:]):
+        for _ in range(n):
+            x = rig.step(u, 1e-3)
+        truth.append(x)
+    error = np.abs(np.array(truth) - measured)
+    print(f'{stamps.size} samples received in {(stamps[-1] - stamps[0]) * 1e-9:.2f} s of '
+          f'stamps; peak {measured.max() * 1e3:.3f} mm, end {measured[-1] * 1e3:.3f} mm; '
+          f'largest error {error.max() * 1e6:.1f} um')
+    assert error.max() < 2e-5, error.max()  # the sensor's noise, not time lost
+    assert measured.max() > 1e-3 and measured[-1] < measured.max() - 0.5e-3  # heated, cooled
+
+
 def test_the_paper_profile_graph_is_the_offline_paper_loop(tmp_path):
     """config/paper.yaml after the rig's file gives the article's settings, to the bit."""
     from sma_laguerre_control.loop import profile
@@ -219,30 +305,35 @@ def test_the_paper_profile_graph_is_the_offline_paper_loop(tmp_path):
     assert np.unique(np.diff(np.nonzero(np.diff(signals.applied))[0])).min() == 1  # every sample
 
 
-def test_lockstep_goes_on_when_the_reference_generator_dies(tmp_path):
-    """Killing the generator costs one stale reference, not a wait on every sample."""
+def test_lockstep_pauses_loudly_when_the_reference_generator_dies(tmp_path):
+    """
+    Without its stamped references a lockstep sample waits: it never goes on with other data.
+
+    (Before, a timeout let the run go on with the last reference: a result that depended on
+    the machine's load.) The controller says why on its log and on /diagnostics.
+    """
     domain = 117
-    bag = tmp_path / 'bag'
     with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
             probe(domain) as (node, spin):
-        graph.start('recorder', {'time_mode': 'lockstep', 'output': str(bag),
-                                 'use_sim_time': True})
         for name in ('identifier', 'controller', 'reference_generator'):
-            graph.start(name, {'time_mode': 'lockstep'})
-        counted = []
+            graph.start(name, {'time_mode': 'lockstep', 'weights_timeout': 0.2})
+        counted, statuses = [], []
         node.create_subscription(JointState, 'joint_states', lambda m: counted.append(1), 10)
-        plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 6.0,
-                                      'wait_for_subscribers': 5, 'start_delay': 1.0})
+        node.create_subscription(
+            DiagnosticArray, '/diagnostics',
+            lambda m: statuses.extend(s for s in m.status if s.name == 'controller'), 10)
+        plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 60.0,
+                                      'wait_for_subscribers': 4, 'start_delay': 1.0})
         assert spin(120.0, lambda: len(counted) > 500)
         graph.processes['reference_generator'].kill()
-        # at 0.5 s per sample (weights_timeout) the remaining samples would take over an hour
-        assert plant.wait(timeout=240.0) == 0
-        codes = graph.stop(['recorder', 'identifier', 'controller'])
+        assert spin(30.0, lambda: any('paused' in s.message for s in statuses))
+        paused = len(counted)
+        spin(2.0)
+        assert plant.poll() is None and len(counted) - paused < 10  # re-publications only
+        codes = graph.stop(['plant', 'identifier', 'controller'])
         assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
-    signals = analysis.read_bag(bag)
-    assert signals.time.size == 6001
-    stale = [int(v) for v in diagnostic_values(bag, 'controller', 'stale references')]
-    assert stale and max(stale) == 1
+    log = graph.log_tail('controller', 200)
+    assert 'lockstep paused' in log and 'reference_generator' in log, log
 
 
 def set_parameters(node, spin, target, values):
@@ -266,7 +357,7 @@ def test_bad_parameters_are_refused_with_a_reason(tmp_path):
             probe(domain) as (node, spin):
         graph.start('controller')
         cases = [('prediction_horizon', 0, 'prediction_horizon'),
-                 ('voltage_min', 5.0, 'limits'),
+                 ('voltage_min', 5.0, 'below voltage_max'),
                  ('control_weight', -1.0, 'control_weight'),
                  ('laguerre_order', 3, 'read-only')]
         for name, value, reason in cases:
@@ -295,6 +386,90 @@ def test_bad_parameters_are_refused_with_a_reason(tmp_path):
         assert done.returncode == 2, (arguments, done.stderr)
         assert all(word in done.stderr for word in words), done.stderr
         assert 'Traceback' not in done.stderr
+
+
+def get_parameters(node, spin, target, names):
+    client = node.create_client(GetParameters, f'/{target}/get_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert spin(10.0, future.done)
+    return [v.double_value if v.type == ParameterType.PARAMETER_DOUBLE else v.string_value
+            for v in future.result().values]
+
+
+def test_a_parameter_batch_is_checked_whole_and_applied_only_when_accepted(tmp_path):
+    """
+    set_parameters_atomically: validated on the merged values; a refused batch changes nothing.
+
+    Before, [voltage_min 1.0, voltage_max 0.5] was refused but left the law at u_min = 1.0
+    while the parameter read 0.0, and the valid pair [4.0, 5.0] was refused.
+    """
+    domain = 119
+    with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        graph.start('controller')
+        limits = {}
+
+        def on_diagnostics(message):
+            for status in message.status:
+                if status.name == 'controller':
+                    values = {kv.key: kv.value for kv in status.values}
+                    limits['law'] = (float(values['voltage min V']),
+                                     float(values['voltage max V']))
+
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+        client = node.create_client(SetParametersAtomically,
+                                    '/controller/set_parameters_atomically')
+        assert client.wait_for_service(timeout_sec=10.0)
+
+        def atomically(low, high):
+            request = SetParametersAtomically.Request(parameters=[
+                Parameter(name=name, value=ParameterValue(
+                    type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+                for name, value in (('voltage_min', low), ('voltage_max', high))])
+            future = client.call_async(request)
+            assert spin(10.0, future.done)
+            return future.result().result
+
+        def law_limits(expected):
+            limits.clear()
+            assert spin(10.0, lambda: limits.get('law') == expected), limits
+            return True
+
+        refused = atomically(1.0, 0.5)
+        assert not refused.successful and 'nothing changed' in refused.reason
+        assert get_parameters(node, spin, 'controller', ['voltage_min', 'voltage_max']) == [
+            0.0, 3.0]
+        assert law_limits((0.0, 3.0))  # the law runs with what the parameters say
+        accepted = atomically(4.0, 5.0)  # valid together, not one at a time over [0, 3]
+        assert accepted.successful, accepted.reason
+        assert get_parameters(node, spin, 'controller', ['voltage_min', 'voltage_max']) == [
+            4.0, 5.0]
+        assert law_limits((4.0, 5.0))
+        (one,) = set_parameters(node, spin, 'controller', [('voltage_max', 3.5)])
+        assert not one.successful and 'voltage_max (3.5 V)' in one.reason  # 4.0 stays
+        assert law_limits((4.0, 5.0))
+
+
+def test_per_node_overrides_win_over_the_config_file(tmp_path):
+    """config/single_wire.yaml says recorder: storage: mcap; Graph.start(..., sqlite3) wins."""
+    domain = 120
+    bag = tmp_path / 'bag'
+    with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        graph.start('recorder', {'output': str(bag), 'storage': 'sqlite3'})
+        graph.start('controller', {'measurement_timeout': 0.25})  # the file says 0.5
+        assert spin(20.0, lambda: node.count_publishers('/diagnostics') >= 2)
+        timeout = node.create_client(GetParameters, '/controller/get_parameters')
+        assert timeout.wait_for_service(timeout_sec=10.0)
+        future = timeout.call_async(GetParameters.Request(names=['measurement_timeout']))
+        assert spin(10.0, future.done)
+        assert future.result().values[0].double_value == 0.25
+        spin(1.0)
+        codes = graph.stop()
+        assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
+    assert list(bag.glob('*.db3')) and not list(bag.glob('*.mcap'))
+    assert 'sqlite3' in (bag / 'metadata.yaml').read_text()
 
 
 def test_watchdog_trips_and_recovers(tmp_path):

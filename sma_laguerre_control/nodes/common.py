@@ -3,11 +3,14 @@ What every node of the package shares: QoS profiles, parameters, diagnostics, ma
 
 QoS (README, "Topics and QoS", says why):
 
-- ``SAMPLE_QOS`` for joint_states, voltage_command, voltage_left/right and laguerre_weights:
-  reliable, keep last 10, volatile. Lockstep runs need every sample (a lost one costs a
-  timeout), and a bag must hold every sample; on loopback reliable costs little, and depth 10
-  avoids the overwrites seen with depth 1. A best-effort subscriber (rqt, plotjuggler) is still
-  compatible.
+- ``SAMPLE_QOS`` for joint_states, voltage_command, voltage_left/right, laguerre_weights,
+  reference_stamped and recorder/progress: reliable, keep last 100, volatile. Lockstep runs
+  need every sample and a bag must hold every sample; on loopback reliable costs little. The
+  depth covers a subscriber whose middleware thread lags by up to 100 messages on a loaded
+  machine (the lockstep nodes never lag by more than one sample, and the lockstep plant
+  waits for a recorder that falls ``recorder_window`` samples behind, so a keep-last history
+  never overwrites a message someone still needs). A best-effort subscriber (rqt,
+  plotjuggler) is still compatible.
 - ``REFERENCE_QOS`` for reference subscriptions: reliable, volatile, depth 10, so that
   ``ros2 topic pub`` (reliable, volatile) matches; the reference_generator offers transient
   local (``LATCHED_QOS``) so late subscribers that ask for it get the last value.
@@ -17,7 +20,7 @@ QoS (README, "Topics and QoS", says why):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 import faulthandler
@@ -38,7 +41,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 REFERENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -119,9 +122,17 @@ class ParameterizedNode(Node):
     """
     A node whose parameters are declared from ``Param`` lists and checked when set.
 
-    ``on_change`` maps a run-time-changeable parameter to a function that applies a new value
-    or raises ValueError with the reason; the reason is returned to the caller of
-    set_parameters. rclpy itself enforces the types, ranges and read-only flags.
+    A batch of changes (``ros2 param set``, ``set_parameters_atomically``, a YAML load) is
+    validated on the *merged* values: the values in force, overlaid with the whole batch; so
+    a pair that only works together (voltage_min 4 with voltage_max 5 over [0, 3]) is
+    accepted, and a pair that does not is refused. Only an accepted batch is applied, after
+    rclpy has stored it (its post-set callback), so that a refused batch changes nothing: not
+    the parameters, not the objects the node runs. rclpy itself enforces the types, ranges
+    and read-only flags.
+
+    ``checks`` are functions of the merged values that return the reason a batch is refused,
+    or None. ``on_change`` maps a run-time-changeable parameter to a function that applies
+    its new value (``values`` already holds the whole batch when it runs).
     """
 
     def __init__(self, name: str, params: Sequence[Param],
@@ -130,6 +141,7 @@ class ParameterizedNode(Node):
         super().__init__(name, **kwargs)
         self._params: dict[str, Param] = {}
         self.on_change: dict[str, Callable[[Any], None]] = {}
+        self.checks: list[Callable[[Mapping[str, Any]], str | None]] = []
         self.values: dict[str, Any] = {}
         if defaults is None:
             self.declare(params)
@@ -139,6 +151,7 @@ class ParameterizedNode(Node):
             self.declare([replace(p, default=chosen[p.name]) if p.name in chosen else p
                           for p in params[1:]])
         self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
 
     def declare(self, params: Sequence[Param]) -> None:
         """Declare parameters (from overrides, else defaults) and check them."""
@@ -153,6 +166,13 @@ class ParameterizedNode(Node):
             self._params[p.name] = p
             self.values[p.name] = declared.value
 
+    def check_values(self) -> None:
+        """Run ``checks`` on the declared values; raise ConfigurationError with the reason."""
+        for check in self.checks:
+            reason = check(self.values)
+            if reason:
+                raise ConfigurationError(reason)
+
     @staticmethod
     def _check(p: Param, value: Any) -> str | None:
         if p.choices and value not in p.choices:
@@ -162,23 +182,36 @@ class ParameterizedNode(Node):
         return None
 
     def _on_set(self, parameters: list[rclpy.parameter.Parameter]) -> SetParametersResult:
+        """Validate a batch on the merged values; apply nothing (see _post_set)."""
+        merged = dict(self.values)
         for parameter in parameters:
             p = self._params.get(parameter.name)
             if p is None:
-                continue
+                continue  # not one of ours (use_sim_time) or being declared
             reason = self._check(p, parameter.value)
-            if reason is None and parameter.name in self.on_change:
-                try:
-                    self.on_change[parameter.name](parameter.value)
-                except ValueError as error:
-                    reason = str(error)
-            elif reason is None and not p.read_only and parameter.name not in self.on_change:
+            if reason is None and not p.read_only and parameter.name not in self.on_change:
                 reason = 'this parameter cannot change while the node runs'
             if reason:
                 return SetParametersResult(successful=False,
                                            reason=f'{parameter.name}: {reason}')
-            self.values[parameter.name] = parameter.value
+            merged[parameter.name] = parameter.value
+        for check in self.checks:
+            reason = check(merged)
+            if reason:
+                names = ', '.join(p.name for p in parameters)
+                return SetParametersResult(successful=False,
+                                           reason=f'{names}: {reason}; nothing changed')
         return SetParametersResult(successful=True)
+
+    def _post_set(self, parameters: list[rclpy.parameter.Parameter]) -> None:
+        """Apply an accepted batch: first all values, then each change."""
+        changed = [p for p in parameters if p.name in self._params]
+        for parameter in changed:
+            self.values[parameter.name] = parameter.value
+        for parameter in changed:
+            apply = self.on_change.get(parameter.name)
+            if apply is not None:
+                apply(parameter.value)
 
 
 class Diagnostics:

@@ -5,30 +5,37 @@ Driven by joint_states, not by a timer: on sample k its model state takes the ap
 (``effort``) and the measurement, as the identifier's does. At a model tick (every sample with
 the paper profile, every ``model_period`` with the robust one) it computes
 ``u = law.compute(y_r, y, l, C)`` with the latest reference and weights; between ticks it holds
-the command, and it answers every sample. In lockstep it uses the weights identified from the
-same sample (tagged with its time), as the offline loop does; it waits for them up to
-``weights_timeout`` s. In realtime it uses the latest weights it has, without waiting. The law
-and the model state are the offline loop's (``loop.make_model``, ``loop.make_law``), built from
-the same ``LoopSettings`` (``settings.loop_settings``).
+the command, and it answers every sample. Each sample first passes the sample guard
+(``sample_guard``: the same one the identifier runs): a bad measurement holds the command, a
+sensor fault commands the safe voltage until good samples return. In lockstep it uses the
+weights identified from the same sample (tagged with its time), as the offline loop does, and
+waits for them however long it takes: ``weights_timeout`` only makes it say, on the log and
+on /diagnostics, that it is waiting and whether the identifier is still in the graph (a run
+pauses; it never goes on with other weights). In realtime it uses the latest weights it has,
+without waiting.
 
 References: ``reference`` (std_msgs/Float64, from any tool) sets the reference from the sample
 that follows its arrival. In lockstep, ``reference_stamped`` (sensor_msgs/JointState; the
 reference_generator sends one per sample, stamped with the sample it is for) takes precedence:
-once one has arrived, the controller also waits (up to ``weights_timeout``) for the stamped
-reference of each sample and uses it, so a change takes effect at exactly the sample the
-profile says, whatever the scheduling, and a lockstep run is repeatable. It waits from the
-first sample if reference_stamped has a publisher then, else from the first stamped reference
-it receives. If one does not come in time (the generator was stopped), it says so, counts a
-stale reference and stops waiting until the next one arrives, so the run goes on. Without a
-reference_generator nothing changes: the controller never waits for a reference nobody
-stamps.
+once one has arrived, the controller also waits for the stamped reference of each sample and
+uses it, so a change takes effect at exactly the sample the profile says, whatever the
+scheduling and the load, and a lockstep run is repeatable. It waits from the first sample if
+reference_stamped has a publisher then, else from the first stamped reference it receives. If
+the generator stops, the run pauses, loudly (WARN, then ERROR once the generator has left the
+graph), until it returns or the run is stopped. Without a reference_generator nothing changes:
+the controller never waits for a reference nobody stamps.
+
+The law, the model state and the guard are the offline loop's (``loop.make_front``,
+``loop.make_law``), built from the same ``LoopSettings`` (``settings.loop_settings``) and
+``GuardSettings`` (``settings.guard_settings``).
 
 Safety: the command is always within [voltage_min, voltage_max]. A reference that is not
 finite or lies outside [reference_min, reference_max] is refused with a warning and the last
 valid one is kept. If no measurement arrives for ``measurement_timeout`` s (wall time), the
 controller commands 0 V (clipped into the limits) and reports ERROR, and resumes when
-measurements return. The watchdog is armed by the first measurement: before it, the
-controller publishes nothing.
+measurements return (realtime only: in lockstep the simulated wire waits with the run, and a
+command sent then would answer a sample with other data). The watchdog is armed by the
+first measurement: before it, the controller publishes nothing.
 """
 
 from __future__ import annotations
@@ -45,11 +52,13 @@ from .common import (
     ConfigurationError, Diagnostics, ERROR, main_for, OK, Param, ParameterizedNode,
     read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_nanoseconds, stamp_seconds,
     wall_timer, WARN)
-from .settings import CONTROL_PROFILE, describe, loop_settings, MODEL, profile_defaults
+from .settings import (
+    CONTROL_PROFILE, describe, GUARD, guard_settings, loop_settings, MODEL, profile_defaults)
 from ..control import DEFAULT_PHI_MIN, LawStatus
-from ..loop import initial_weights, make_law, make_model
+from ..loop import AT_TICK, initial_weights, LATEST, make_front, make_law, SAFE
+from ..sample_guard import FAULT, GOOD
 
-PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + (
+PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + (
     Param('control_weight', 0.0, 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', 0.0, 1e6),
     Param('voltage_min', 0.0, 'lower command limit, V (rig B: -3)', -48.0, 48.0),
     Param('voltage_max', 3.0, 'upper command limit, V', -48.0, 48.0),
@@ -58,12 +67,28 @@ PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + (
     Param('initial_reference', 0.0, 'reference until one is received, m', -1.0, 1.0,
           read_only=True),
     Param('measurement_timeout', 0.5, 'watchdog: wall time without measurements, s', 0.01, 60.0),
-    Param('weights_timeout', 0.5, 'lockstep: wall time to wait for the weights of a sample, s',
-          0.001, 60.0),
+    Param('weights_timeout', 0.5, 'lockstep: wall time waited for the weights or the stamped '
+          'reference of a sample before saying so (the wait goes on), s', 0.001, 60.0),
     Param('phi_min', DEFAULT_PHI_MIN, 'guard: floor on |Phi|', 1e-30, 1.0, read_only=True),
     Param('hold_command', True, 'hold the command between model ticks; false: the law at every '
           'sample, from the latest measurement and the state of the last tick', read_only=True),
 )
+
+
+def _limits_in_order(values) -> str | None:
+    low, high = values['voltage_min'], values['voltage_max']
+    if low < high:
+        return None
+    return f'voltage_min ({low:g} V) must be below voltage_max ({high:g} V)'
+
+
+def _band_in_order(values) -> str | None:
+    low, high = values['reference_min'], values['reference_max']
+    if low < high:
+        return None
+    return f'reference_min ({low:g} m) must be below reference_max ({high:g} m)'
+
+
 TIMED_RING = 64
 """Stamped references held ahead of the sample they are for (lockstep keeps this under 3)."""
 COUNTED = tuple(int(flags) for flags in (
@@ -82,24 +107,25 @@ class ControllerNode(ParameterizedNode):
                          lambda v: profile_defaults(v['control_profile']))
         v = self.values
         self._dt = 1.0 / v['sample_rate']
+        self.checks += [_limits_in_order, _band_in_order]
+        self.check_values()
         try:
             self.settings = loop_settings(v)
-            self.model = make_model(self.settings, self._dt)
+            self.front = make_front(self.settings, self._dt, guard_settings(v))
+            self.model = self.front.model
+            self.guard = self.front.guard
             self.law = make_law(self.settings, self.model, phi_min=v['phi_min'])
             prior = initial_weights(self.settings, self._dt)
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
-        try:
-            self._set_band(v['reference_min'], v['reference_max'])
-        except ValueError as error:
-            raise ConfigurationError(str(error)) from None
+        self._reference_min, self._reference_max = v['reference_min'], v['reference_max']
         self.on_change.update({
             'prediction_horizon': lambda value: setattr(self.law, 'horizon', value),
             'control_weight': lambda value: setattr(self.law, 'r', value),
-            'voltage_min': lambda value: self.law.set_limits(value, self.law.u_max),
-            'voltage_max': lambda value: self.law.set_limits(self.law.u_min, value),
-            'reference_min': lambda value: self._set_band(value, self._reference_max),
-            'reference_max': lambda value: self._set_band(self._reference_min, value),
+            'voltage_min': lambda value: self._apply_limits(),
+            'voltage_max': lambda value: self._apply_limits(),
+            'reference_min': lambda value: self._apply_band(),
+            'reference_max': lambda value: self._apply_band(),
             'measurement_timeout': lambda value: None,
             'weights_timeout': lambda value: None,
         })
@@ -124,12 +150,16 @@ class ControllerNode(ParameterizedNode):
         if self.lockstep:
             self.create_subscription(JointState, 'reference_stamped', self._on_stamped_reference,
                                      SAMPLE_QOS)
-        self._pending: tuple[float, bool, float] | None = None  # (stamp, tick, y) to answer
-        self._hold = self.settings.hold_command
+        self._pending: tuple[float, int, float] | None = None  # (stamp, action, y)
         self._pending_since = 0.0
         self._answered = math.nan
         self._previous_stamp = math.nan
         self._tripped = False
+        self._sensor_fault = False
+        self._waiting = ''
+        self._waiting_gone = False
+        self.out_of_order = 0
+        self._bad_reported = 0
         self.samples = 0
         self.missed = 0
         self.stale_weights = 0
@@ -146,10 +176,13 @@ class ControllerNode(ParameterizedNode):
                                         self._dt))
         Diagnostics(self, self._report)
 
-    def _set_band(self, low: float, high: float) -> None:
-        if not low < high:
-            raise ValueError('reference_min must be below reference_max')
-        self._reference_min, self._reference_max = low, high
+    def _apply_limits(self) -> None:
+        """Apply voltage_min and voltage_max (a batch, already checked on its merged values)."""
+        self.law.set_limits(self.values['voltage_min'], self.values['voltage_max'])
+
+    def _apply_band(self) -> None:
+        self._reference_min = self.values['reference_min']
+        self._reference_max = self.values['reference_max']
 
     # Inputs -------------------------------------------------------------------------------
     def _valid_reference(self, value: float) -> bool:
@@ -192,16 +225,6 @@ class ControllerNode(ParameterizedNode):
 
     def _take_reference(self, stamp: float) -> None:
         """Put in force the stamped references up to sample time ``stamp``."""
-        if self._timed_latest <= stamp - 0.5 * self._dt:
-            # Not in time (the generator stopped, or is far behind): stop waiting, so that a
-            # lockstep run goes on at full speed with the last reference; the next stamped
-            # reference re-arms the wait.
-            self.stale_references += 1
-            self._timed = False
-            self.get_logger().warning(
-                f'no stamped reference for t = {stamp:.3f} s within weights_timeout: keeping '
-                f'{self.reference:g} m and no longer waiting for reference_stamped until it '
-                'returns')
         limit = stamp + 0.5 * self._dt
         tail = self._timed_tail
         while tail != self._timed_head and self._timed_stamps[tail] < limit:
@@ -230,35 +253,45 @@ class ControllerNode(ParameterizedNode):
             return
         if self._pending is not None and self._pending[0] == stamp:
             return  # still waiting for its weights
+        if stamp < self._previous_stamp:  # another publisher, or a plant restarted
+            self.out_of_order += 1
+            self.get_logger().warning(
+                f'sample t = {stamp:.6f} s is older than the last one ({self._previous_stamp:.6f}'
+                ' s): ignored', throttle_duration_sec=1.0)
+            return
         if self._pending is not None:
-            self._compute()  # a newer sample arrived: answer the old one with what we have
+            self.stale_weights += 1  # a newer sample came first: answer the old one now
+            self._compute()
         if stamp - self._previous_stamp > 1.5 * self._dt:
             self.missed += int(round((stamp - self._previous_stamp) / self._dt)) - 1
         if self.lockstep and self._previous_stamp != self._previous_stamp:  # the first sample
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
             self._timed = self._timed or self.count_publishers('reference_stamped') > 0
         self._previous_stamp = stamp
-        tick = self.model.observe(stamp_nanoseconds(message.header.stamp), message.effort[0],
-                                  message.position[0])
-        self._pending = (stamp, tick, message.position[0])
+        position = message.position[0] if len(message.position) else math.nan
+        effort = message.effort[0] if len(message.effort) else math.nan
+        action = self.front.observe(stamp_nanoseconds(message.header.stamp), position, effort)
+        self._pending = (stamp, action, position)
         self._pending_since = self._received_at
+        self._waiting = ''
         if not self.lockstep or self._ready(stamp):
             self._compute()
 
     def _compute(self) -> None:
-        stamp, tick, measurement = self._pending
+        stamp, action, measurement = self._pending
         self._pending = None
-        if self._weights_stamp != stamp and self.lockstep:
-            self.stale_weights += 1
         if self._timed:
             self._take_reference(stamp)
         model = self.model
-        if tick:
+        if action == AT_TICK:
             self._command.data = self.law.compute(self.reference, model.output, model.state,
                                                   self.weights)
-        elif not self._hold:  # else the command is held between model ticks
+        elif action == LATEST:
             self._command.data = self.law.compute(self.reference, measurement, model.state,
                                                   self.weights)
+        elif action == SAFE:
+            self._command.data = self.law.safe_output
+        # else HOLD: between model ticks, or a bad sample
         self._publisher.publish(self._command)
         self._answered = stamp
         self.samples += 1
@@ -267,18 +300,37 @@ class ControllerNode(ParameterizedNode):
             if status & flags:
                 self._counts[i] += 1
         self._window += 1
+        if self.guard.status != GOOD:
+            self._guard_event()
         latency = monotonic() - self._received_at
         self._latency_sum += latency
         if latency > self._latency_max:
             self._latency_max = latency
 
+    def _guard_event(self) -> None:
+        """Say what the sample guard did (bad samples and faults only: not the 1 kHz path)."""
+        guard = self.guard
+        if guard.status == FAULT:
+            if not self._sensor_fault:
+                self._sensor_fault = True
+                self.get_logger().error(f'sensor fault: {guard.reason}; commanding '
+                                        f'{self.law.safe_output:g} V until good samples return')
+        else:
+            self.get_logger().warning(f'bad sample held: {guard.reason}',
+                                      throttle_duration_sec=1.0)
+
     def _watchdog(self) -> None:
+        if self._sensor_fault and self.guard.status == GOOD:
+            self._sensor_fault = False
+            self.get_logger().info('sensor fault over: control resumes')
         if self.samples == 0 and self._pending is None:
             return  # armed by the first measurement: before it, nothing is published
         now = monotonic()
-        waited = now - self._pending_since
-        if self._pending is not None and waited > self.values['weights_timeout']:
-            self._compute()
+        if self._pending is not None and now - self._pending_since > self.values[
+                'weights_timeout']:
+            self._say_waiting(self._pending[0])
+        if self.lockstep:
+            return  # the simulated wire waits with the run: a command now would answer a sample
         if now - self._received_at > self.values['measurement_timeout']:
             if not self._tripped:
                 self._tripped = True
@@ -288,6 +340,34 @@ class ControllerNode(ParameterizedNode):
                     f'{self.law.safe_output:g} V')
             self._command.data = self.law.safe_output
             self._publisher.publish(self._command)
+
+    def _say_waiting(self, stamp: float) -> None:
+        """Lockstep: a sample waits for its weights or reference; say so, keep waiting."""
+        missing = []
+        if self._weights_stamp != stamp:
+            missing.append(('weights', 'laguerre_weights', 'identifier'))
+        if self._timed and not self._timed_latest > stamp - 0.5 * self._dt:
+            missing.append(('stamped reference', 'reference_stamped', 'reference_generator'))
+        parts = []
+        gone = False
+        for what, topic, node in missing:
+            publishers = self.count_publishers(topic)
+            gone = gone or publishers == 0
+            state = 'gone from the graph' if publishers == 0 else 'slow'
+            parts.append(f'{what} ({node}: {state})')
+        waiting = ', '.join(parts)
+        if waiting == self._waiting:
+            return
+        if not self._waiting:
+            if self._weights_stamp != stamp:
+                self.stale_weights += 1
+            else:
+                self.stale_references += 1
+        self._waiting = waiting
+        self._waiting_gone = gone
+        log = self.get_logger().error if gone else self.get_logger().warning
+        log(f'lockstep paused at t = {stamp:.3f} s: waiting for the {waiting}; the sample '
+            'goes on with its own data only')
 
     # Diagnostics --------------------------------------------------------------------------
     def _report(self):
@@ -305,13 +385,27 @@ class ControllerNode(ParameterizedNode):
             'samples': self.samples, 'prediction horizon': self.law.horizon,
             'model period s': self.model.period,
             'control weight': self.law.r,
+            'voltage min V': self.law.u_min, 'voltage max V': self.law.u_max,
+            'bad samples': self.guard.bad_samples, 'sensor faults': self.guard.faults,
+            'stuck sensor faults': self.guard.stuck_faults,
+            'out-of-order samples': self.out_of_order,
         }
+        if self._waiting:
+            values['waiting for'] = self._waiting
         self._counts = [0] * len(COUNTED)
         self._window = 0
         self._latency_sum = 0.0
         self._latency_max = 0.0
         if self._tripped:
             return ERROR, 'no measurements: commanding the safe voltage', values
+        if self._sensor_fault:
+            return ERROR, f'sensor fault, commanding the safe voltage: {self.guard.reason}', values
+        if self._waiting:
+            level = ERROR if self._waiting_gone else WARN
+            return level, f'lockstep paused: waiting for the {self._waiting}', values
+        if self.guard.bad_samples > self._bad_reported:
+            self._bad_reported = self.guard.bad_samples
+            return WARN, f'bad samples held: {self.guard.reason}', values
         if violated > 0.5:
             return WARN, 'identified gain has the wrong sign (condition 45)', values
         if invalid:

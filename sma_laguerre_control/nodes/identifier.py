@@ -12,8 +12,12 @@ with the sample time, so that the lockstep controller can wait for them. A sampl
 already answered (a lockstep repeat) is answered again with the same weights. ``~/reset``
 (std_srvs/Trigger) returns the identifier to its initial weights and covariance.
 
-The objects are the offline loop's (``loop.make_model``, ``loop.make_identifier``), built from
-the same ``LoopSettings`` (``settings.loop_settings``).
+Each sample first passes the sample guard (``sample_guard``, the same one the controller
+runs): a model period that holds a bad sample, or a sensor fault, does not update the weights;
+an a-priori error beyond ``identification_error_bound`` is skipped too (counted on
+/diagnostics). The objects are the offline loop's (``loop.make_front``,
+``loop.make_identifier``), built from the same ``LoopSettings`` and ``GuardSettings``
+(``settings.loop_settings``, ``settings.guard_settings``).
 """
 
 from __future__ import annotations
@@ -31,10 +35,11 @@ from .common import (
     ConfigurationError, Diagnostics, ERROR, main_for, OK, ParameterizedNode, SAMPLE_QOS,
     SHARED, stamp_nanoseconds, stamp_seconds, WARN, weights_layout)
 from .settings import (
-    CONTROL_PROFILE, describe, IDENTIFIER, loop_settings, MODEL, profile_defaults)
-from ..loop import make_identifier, make_model, sign_constraint
+    CONTROL_PROFILE, describe, GUARD, guard_settings, IDENTIFIER, loop_settings, MODEL,
+    profile_defaults)
+from ..loop import make_front, make_identifier, sign_constraint
 
-PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + IDENTIFIER
+PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + IDENTIFIER
 
 
 class IdentifierNode(ParameterizedNode):
@@ -49,7 +54,8 @@ class IdentifierNode(ParameterizedNode):
         self._dt = 1.0 / v['sample_rate']
         try:
             self.settings = loop_settings(v)
-            self.model = make_model(self.settings, self._dt)
+            self.front = make_front(self.settings, self._dt, guard_settings(v))
+            self.model = self.front.model
             self.rls = make_identifier(self.settings, self._dt)
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
@@ -69,6 +75,8 @@ class IdentifierNode(ParameterizedNode):
         self.samples = 0
         self.ticks = 0
         self.refused = 0
+        self.out_of_order = 0
+        self._bad_reported = 0
         self.resets = 0
         self.forgetting_samples = 0
         self._error_sq = 0.0
@@ -98,10 +106,16 @@ class IdentifierNode(ParameterizedNode):
         if stamp_ns == self._last_stamp:
             self._publisher.publish(self._message)  # a repeated sample: the same answer
             return
+        if self._last_stamp is not None and stamp_ns < self._last_stamp:
+            self.out_of_order += 1  # another publisher, or a plant restarted: ignored
+            return
         self._last_stamp = stamp_ns
         self.samples += 1
         model = self.model
-        if model.observe(stamp_ns, message.effort[0], message.position[0]):
+        position = message.position[0] if len(message.position) else math.nan
+        effort = message.effort[0] if len(message.effort) else math.nan
+        self.front.observe(stamp_ns, position, effort)
+        if self.front.identify:
             self.ticks += 1
             try:
                 overflow = self.rls.update_or_reset(model.state, model.output)
@@ -134,6 +148,11 @@ class IdentifierNode(ParameterizedNode):
         rms = math.sqrt(self._error_sq / self._error_count) if self._error_count else 0.0
         self._error_sq, self._error_count = 0.0, 0
         level, message = OK, 'identifying'
+        if self.front.guard.fault:
+            level, message = ERROR, f'sensor fault, not identifying: {self.front.guard.reason}'
+        elif self.front.guard.bad_samples > self._bad_reported:
+            self._bad_reported = self.front.guard.bad_samples
+            level, message = WARN, f'bad samples skipped: {self.front.guard.reason}'
         if self.refused:
             level, message = WARN, f'{self.refused} samples refused: {self._last_error}'
         if self.resets:
@@ -148,7 +167,10 @@ class IdentifierNode(ParameterizedNode):
                   'projected share': self.rls.projections / max(self.ticks, 1),
                   'trace P': float(np.trace(self.rls.P)), 'refused samples': self.refused,
                   'resets': self.resets, 'forgetting factor': self.rls.forgetting,
-                  'leakage': self.rls.leakage}
+                  'leakage': self.rls.leakage, 'outliers skipped': self.rls.outliers,
+                  'bad samples': self.front.guard.bad_samples,
+                  'sensor faults': self.front.guard.faults,
+                  'out-of-order samples': self.out_of_order}
         values.update({f'c{i}': float(c) for i, c in enumerate(weights)})
         return level, message, values
 

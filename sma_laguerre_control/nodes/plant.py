@@ -6,10 +6,26 @@ hold), the sensor measures it, and ``joint_states`` carries the sample time, the
 displacement and the input applied over that period (``effort``), so that every sample pairs y
 and u exactly.
 
-``time_mode: realtime``: a 1 kHz wall-clock timer. ``time_mode: lockstep``: simulated time,
-published on /clock; after each sample the plant waits for the command that answers it (up to
-``lockstep_timeout`` s of wall time, then it publishes the same sample again), so that a run is
-deterministic for a seed and runs as fast as the loop allows.
+``time_mode: realtime``: the simulated wire follows the wall clock, as a real one does. A
+timer fires at the sample rate; at each firing the rig integrates over the whole wall time
+elapsed since the last sample, in sample periods (several if the computer was late: each is
+counted as a missed sample), and one sample is published. Samples are stamped on the grid of
+sample periods from the start (``start + k T``, wall-clock time), as a data-acquisition board
+stamps them from its sample counter, so a gap between two stamps is a whole number of
+periods and the identifier and controller advance their Laguerre state by exactly that many
+(``model_rate``). If no command arrives for ``command_timeout`` s of wall time, the plant
+applies 0 V (the wire's safety does not depend on the controller), and resumes with the next
+command.
+
+``time_mode: lockstep``: simulated time, published on /clock; after each sample the plant
+waits for the command that answers it, however long that takes: ``lockstep_timeout`` only
+makes it say so and publish the same sample again (a repeat, answered with the same command,
+changes nothing), so that a run is deterministic for a seed, whatever the load, and runs as
+fast as the loop allows. If a recorder is in the graph (its ``recorder/progress`` topic has a
+publisher at the start), the plant also waits for it to have written the sample
+``recorder_window`` samples back, so that a recorder that falls behind on a loaded machine
+slows the run instead of losing messages; a recorder that leaves the graph is no longer
+waited for (ERROR).
 
 ``backend``: only ``simulation`` exists; a hardware driver will be another backend.
 """
@@ -22,11 +38,11 @@ from time import monotonic
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 
 from .common import (
     CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, executor_for, main_for, OK, Param,
-    ParameterizedNode, SAMPLE_QOS, SHARED, spin_once, WARN)
+    ParameterizedNode, SAMPLE_QOS, SHARED, spin_once, stamp_nanoseconds, WARN)
 from ..model_rate import sample_stamp_ns
 from ..plant import AntagonisticPair, load_disturbances, load_rig, ScenarioError, SingleWire
 
@@ -42,7 +58,12 @@ PARAMS = SHARED + (
           read_only=True),
     Param('duration', 0.0, 'stop after this much simulated time, s (0: run until stopped)',
           0.0, 1e6, read_only=True),
-    Param('lockstep_timeout', 1.0, 'lockstep: wall time to wait for a command, s', 0.01, 60.0),
+    Param('lockstep_timeout', 1.0, 'lockstep: wall time waited for a command before saying so '
+          'and re-publishing the sample (the wait goes on), s', 0.01, 60.0),
+    Param('command_timeout', 0.1, 'realtime: wall time without a command after which 0 V is '
+          'applied, s', 0.002, 60.0),
+    Param('recorder_window', 200, 'lockstep: samples a recorder may lag behind before the plant '
+          'waits for it (0: never wait)', 0, 100000, read_only=True),
     Param('wait_for_subscribers', 0, 'lockstep: start when joint_states has this many subscribers',
           0, 100, read_only=True),
     Param('start_delay', 0.0, 'lockstep: wall time to wait after that, s (lets discovery settle)',
@@ -75,6 +96,7 @@ class PlantNode(ParameterizedNode):
             setattr(self.rig, name, self.values[name])
             self.on_change[name] = lambda value, name=name: setattr(self.rig, name, value)
         self.on_change['lockstep_timeout'] = lambda value: None
+        self.on_change['command_timeout'] = lambda value: None
         self.sensor = rig.make_sensor(v['seed'])
         self.limit = rig.supply_limit
         self.dt = 1.0 / v['sample_rate']
@@ -104,10 +126,22 @@ class PlantNode(ParameterizedNode):
         self.clamped = 0
         self.timeouts = 0
         self.late = 0
+        self.missed = 0
+        self.command_timeouts = 0
         self._applied = 0.0
         self._last_tick = None
         self._max_period = 0.0
         self._done = False
+        self._dt_ns = int(round(self.dt * 1e9))
+        self._start_wall_ns = 0
+        self._start_steady = 0.0
+        self._command_at = 0.0
+        self._command_lapsed = False
+        self._commanded = False
+        self._recorded_ns = -1
+        self._wait_recorder = False
+        self.recorder_waits = 0
+        self.create_subscription(Header, 'recorder/progress', self._on_progress, SAMPLE_QOS)
         Diagnostics(self, self._report)
         if not self.lockstep:
             self._timer = self.create_timer(self.dt, self._tick)
@@ -121,13 +155,21 @@ class PlantNode(ParameterizedNode):
             value = 0.0 if not value >= 0.0 else self.limit
         self._command[index] = value
         self._fresh[index] = True
+        self._command_at = monotonic()
+        self._commanded = True
+        if self._command_lapsed:
+            self._command_lapsed = False
+            self.get_logger().info('commands are back')
+
+    def _on_progress(self, message: Header) -> None:
+        self._recorded_ns = stamp_nanoseconds(message.stamp)
 
     def _answered(self) -> bool:
         return self._fresh[0] and (self._fresh[1] or not self._pair)
 
     # Samples ------------------------------------------------------------------------------
-    def _apply_and_measure(self) -> None:
-        """Apply the held command over one period and publish the resulting sample."""
+    def _step_rig(self) -> float:
+        """Apply the held command over one period; return the true displacement."""
         t = self.samples * self.dt
         if self._schedule is not None:
             self._schedule.apply(self.rig, t)
@@ -139,6 +181,11 @@ class PlantNode(ParameterizedNode):
             x = self.rig.step(self._command[0], self.dt)
             self._applied = self._command[0]
         self.samples += 1
+        return x
+
+    def _apply_and_measure(self) -> None:
+        """Apply the held command over one period and publish the resulting sample."""
+        x = self._step_rig()
         self._fresh[0] = self._fresh[1] = False
         self._publish_sample(x)
 
@@ -150,22 +197,44 @@ class PlantNode(ParameterizedNode):
             stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
             self._clock_message.clock = stamp
             self._clock_publisher.publish(self._clock_message)
-        else:
-            message.header.stamp = self.get_clock().now().to_msg()
+        else:  # on the grid of sample periods from the start, in wall-clock time
+            nanoseconds = self._start_wall_ns + self.samples * self._dt_ns
+            stamp = message.header.stamp
+            stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
         message.position[0] = self.sensor.measure(x)
         message.velocity[0] = self.rig.velocity
         message.effort[0] = self._applied
         self._publisher.publish(message)
 
     def _tick(self) -> None:
-        """Realtime: one sample per timer tick, with the command that arrived meanwhile."""
+        """Realtime: integrate over the wall time elapsed, in whole sample periods; publish."""
         now = monotonic()
-        if self._last_tick is not None:
-            period = now - self._last_tick
-            self._max_period = max(self._max_period, period)
-            if period > 1.5 * self.dt:
-                self.late += 1
+        if self._last_tick is None:  # the first firing starts the clock: sample 0 is now
+            self._last_tick = now
+            self._start_steady = now
+            self._start_wall_ns = self.get_clock().now().nanoseconds
+            self._command_at = now
+            self._publish_sample(self.rig.displacement)
+            return
+        due = int((now - self._start_steady) / self.dt + 0.5) - self.samples
+        if due < 1:
+            return  # the timer fired early: no period has elapsed yet
+        period = now - self._last_tick
         self._last_tick = now
+        if period > self._max_period:
+            self._max_period = period
+        if due > 1:
+            self.late += 1
+            self.missed += due - 1
+        if self._commanded and now - self._command_at > self.values['command_timeout']:
+            if not self._command_lapsed:
+                self._command_lapsed = True
+                self.command_timeouts += 1
+                self.get_logger().error(
+                    f'no command for {self.values["command_timeout"]:g} s: applying 0 V')
+            self._command[0] = self._command[1] = 0.0
+        for _ in range(due - 1):
+            self._step_rig()
         self._apply_and_measure()
         if self._duration and self.samples * self.dt >= self._duration:
             self._done = True
@@ -188,19 +257,51 @@ class PlantNode(ParameterizedNode):
         while monotonic() < settle:
             if not spin_once(executor, 0.05):
                 return
+        window = self.values['recorder_window']
+        self._wait_recorder = window > 0 and self.count_publishers('recorder/progress') > 0
         self._fresh[0] = self._fresh[1] = False  # nothing before sample 0 answers it
         self._publish_sample(self.rig.displacement)  # sample 0: the rig at rest
         sent = monotonic()
+        said = False
         while spin_once(executor, 0.05):
-            if self._answered():
+            if self._answered() and self._recorder_ready(window):
                 if self._duration and self.samples * self.dt >= self._duration:
                     break
                 self._apply_and_measure()
                 sent = monotonic()
+                said = False
             elif monotonic() - sent > self.values['lockstep_timeout']:
-                self.timeouts += 1
-                self._republish()
+                said = self._say_waiting(said)
                 sent = monotonic()
+
+    def _recorder_ready(self, window: int) -> bool:
+        """Lockstep: True unless a recorder is more than ``window`` samples behind."""
+        if not self._wait_recorder or self.samples < window:
+            return True
+        return self._recorded_ns >= sample_stamp_ns(self.samples - window, self.dt)
+
+    def _say_waiting(self, said: bool) -> bool:
+        """Lockstep: a sample is not answered in time; say why, keep waiting."""
+        t = self.samples * self.dt
+        if not self._answered():
+            self.timeouts += 1
+            self._republish()
+            if not said:
+                self.get_logger().warning(
+                    f'lockstep: no command yet for the sample at t = {t:.3f} s; waiting (the '
+                    'sample is re-published)')
+            return True
+        self.recorder_waits += 1
+        if self.count_publishers('recorder/progress') == 0:
+            self._wait_recorder = False
+            self.get_logger().error(
+                f'lockstep: the recorder has left the graph at t = {t:.3f} s; no longer waiting '
+                'for it (the bag ends here)')
+        elif not said:
+            self.get_logger().warning(
+                f'lockstep: waiting for the recorder (it has written up to '
+                f'{self._recorded_ns * 1e-9:.3f} s of {t:.3f} s)')
+        return True
 
     def _republish(self) -> None:
         self._publisher.publish(self._message)
@@ -214,10 +315,17 @@ class PlantNode(ParameterizedNode):
             level, message = WARN, f'{self.clamped} commands outside [0, {self.limit:g}] V clamped'
         if self.lockstep and self.timeouts:
             level, message = WARN, f'{self.timeouts} lockstep timeouts (command not answered)'
-        if not self.lockstep and self.samples and self.late > 0.05 * self.samples:
-            level, message = ERROR, f'{self.late} of {self.samples} samples late'
+        if not self.lockstep and self.samples and self.missed > 0.05 * self.samples:
+            level, message = ERROR, f'{self.missed} of {self.samples} sample periods missed'
+        if self._command_lapsed:
+            level, message = ERROR, 'no command: applying 0 V'
         rig = self.rig
+        elapsed = monotonic() - self._start_steady if self._start_steady else 0.0
+        published = self.samples - self.missed
         values = {'samples': self.samples, 'simulated time s': self.samples * self.dt,
+                  'missed samples': self.missed, 'command timeouts': self.command_timeouts,
+                  'achieved rate Hz': published / elapsed if elapsed > 0.0 else 0.0,
+                  'recorder waits': self.recorder_waits,
                   'displacement m': rig.displacement, 'input V': self._applied,
                   'clamped commands': self.clamped, 'lockstep timeouts': self.timeouts,
                   'late samples': self.late, 'max period s': self._max_period,

@@ -22,6 +22,7 @@ from typing import Any
 from .common import Param, SHARED
 from ..loop import ALGORITHMS, laguerre_pole, LoopSettings, profile, PROFILES, PROJECTIONS
 from ..model_input import ModelInput
+from ..sample_guard import GuardSettings
 
 CONTROL_PROFILE = Param('control_profile', 'robust',
                         'robust (the default: README, "Profiles") or paper (the article '
@@ -38,10 +39,11 @@ FIELDS = {
     'projection_floor': 'projection_floor', 'static_gain_floor': 'static_gain_floor',
     'leakage': 'leakage', 'control_weight': 'control_weight', 'voltage_min': 'u_min',
     'voltage_max': 'u_max', 'hold_command': 'hold_command',
+    'identification_error_bound': 'error_bound',
 }
 """ROS parameter name -> ``LoopSettings`` field."""
 UNSET = {'laguerre_time_constant': 0.0, 'model_period': 0.0, 'static_gain': 0.0,
-         'initial_weights': [0.0], 'laguerre_pole': 0.9}
+         'initial_weights': [0.0], 'laguerre_pole': 0.9, 'identification_error_bound': 0.0}
 """The ROS value that stands for None (for laguerre_pole: the paper's 0.9, unused then)."""
 
 MODEL = (
@@ -84,8 +86,41 @@ IDENTIFIER = (
           'the initial model', 1e-6, 1.0, read_only=True),
     Param('leakage', 1e-3, 'share by which each update pulls the weights towards the initial '
           'ones (0: none, the paper)', 0.0, 0.5),
+    Param('identification_error_bound', 0.01, 'a-priori errors beyond this, m, never reach P '
+          'and C (skipped, counted; 100 in a row reset the identifier); 0: off (the paper)',
+          0.0, 1.0, read_only=True),
 )
 """The identifier's own settings."""
+
+_GUARD = GuardSettings()
+GUARD = (
+    Param('measurement_min', _GUARD.measurement_min, 'sample guard: lowest physical '
+          'measurement, m (rig B: -0.003)', -1.0, 1.0, read_only=True),
+    Param('measurement_max', _GUARD.measurement_max, 'sample guard: highest physical '
+          'measurement, m (rig B: 0.003)', -1.0, 1.0, read_only=True),
+    Param('max_step', _GUARD.max_step, 'sample guard: largest change in one sample, m (the '
+          'simulated wire: 1.2e-5)', 1e-9, 1.0, read_only=True),
+    Param('input_limit', _GUARD.input_limit, 'sample guard: largest plausible |effort|, V',
+          1e-3, 1e3, read_only=True),
+    Param('fault_samples', _GUARD.fault_samples, 'sample guard: consecutive bad samples that '
+          'make a sensor fault (0 V)', 1, 100000, read_only=True),
+    Param('recovery_samples', _GUARD.recovery_samples, 'sample guard: consecutive good '
+          'samples that end a sensor fault', 1, 100000, read_only=True),
+    Param('stuck_time', _GUARD.stuck_time, 'sample guard: bit-identical measurements for this '
+          'long while the input moves are a stuck sensor, s (0: off)', 0.0, 3600.0,
+          read_only=True),
+    Param('stuck_input', _GUARD.stuck_input, 'sample guard: the input change that makes '
+          'identical measurements a stuck sensor, V', 0.0, 1e3, read_only=True),
+)
+"""The sample guard (``sample_guard``): the identifier and the controller run the same one, so
+these are set once, under /** in config/."""
+
+
+def guard_settings(values: Mapping[str, Any]) -> GuardSettings:
+    """Return the sample guard's settings of a node's parameter values."""
+    settings = GuardSettings(**{p.name: values[p.name] for p in GUARD})
+    settings.check()
+    return settings
 
 
 def describe(profile_name: str, settings: LoopSettings, period: float, dt: float) -> str:
@@ -159,10 +194,11 @@ def readme_tables() -> dict[str, str]:
     """Return the README's parameter tables, by heading (test_readme.py checks them)."""
     from . import antagonistic_split, controller, plant, recorder, reference_generator
     own = (lambda module, skip: tuple(p for p in module.PARAMS if p.name not in skip))
-    shared = {p.name for p in (CONTROL_PROFILE,) + SHARED + MODEL}
+    shared = {p.name for p in (CONTROL_PROFILE,) + SHARED + MODEL + GUARD}
     return {
         'shared': parameter_table(SHARED),
         'model': parameter_table((CONTROL_PROFILE,) + MODEL, profiles=True),
+        'guard': parameter_table(GUARD),
         'identifier': parameter_table(IDENTIFIER, profiles=True),
         'controller': parameter_table(own(controller, shared | {p.name for p in IDENTIFIER})),
         'plant': parameter_table(own(plant, shared)),
