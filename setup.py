@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = [
     'reference_generator = sma_laguerre_control.nodes.reference_generator:main',
     'recorder = sma_laguerre_control.nodes.recorder:main',
     'analyze = sma_laguerre_control.analyze:main',
+    'reindex = sma_laguerre_control.reindex:main',
     'characterize = sma_laguerre_control.characterize:main',
     'offline_loop = sma_laguerre_control.offline_loop:main',
     'sweep = sma_laguerre_control.sweep:main',

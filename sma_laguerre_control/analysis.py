@@ -24,7 +24,7 @@ beside it.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 import math
 from pathlib import Path
 
@@ -213,6 +213,21 @@ class BagError(ValueError):
     """A bag that cannot be read or holds no measurement; the message says why."""
 
 
+REFERENCE_RANGE = (-0.002, 0.0055)
+"""
+References accepted by default (m): the widest band of the controllers in config/ (rig A
+[0, 5.5] mm, rig B [-2, 2] mm; test_bags.py checks it against the files). A reference outside
+it, or not finite, is one the controller refused (see read_bag).
+"""
+EXPECTED_TYPES = {
+    'measurement': 'sensor_msgs/msg/JointState',
+    'reference': 'std_msgs/msg/Float64',
+    'command': 'std_msgs/msg/Float64',
+    'weights': 'std_msgs/msg/Float64MultiArray',
+    'reference_stamped': 'sensor_msgs/msg/JointState',
+}
+
+
 @dataclass
 class BagSignals:
     """The controller's signals from a bag, one row per measurement sample."""
@@ -225,7 +240,7 @@ class BagSignals:
     """Input applied over the period before each sample (JointState effort), V."""
     reference: np.ndarray | None
     """
-    Reference in force at each sample, m; None: no topic.
+    Reference in force at each sample, m; None: no topic, or no accepted reference.
 
     From reference_stamped where the bag has it (lockstep with the reference_generator: each
     message names the sample it is for), else from reference by the bag's receive times.
@@ -240,94 +255,198 @@ class BagSignals:
     topics: dict[str, int]
     """Message counts per topic in the bag."""
     missing: list[str]
-    """Topics looked for and not found."""
+    """Topics looked for and not found (or of another type: then named with it)."""
+    duplicates: dict[str, int] = field(default_factory=dict)
+    """Repeated stamps dropped per topic (the first message of each stamp is kept)."""
+    refused_references: int = 0
+    """References not finite or outside the accepted range, ignored as the controller does."""
+    unreadable: dict[str, int] = field(default_factory=dict)
+    """Messages skipped per topic: they do not deserialise, or hold no position."""
 
 
-def _topic(namespace: str, name: str) -> str:
+def topic_name(namespace: str, name: str) -> str:
+    """Return a topic name resolved in a namespace (absolute names as they are)."""
     if name.startswith('/'):
         return name
     prefix = namespace.strip('/')
     return f'/{prefix}/{name}' if prefix else f'/{name}'
 
 
+def _first_of_each(keys: np.ndarray) -> np.ndarray:
+    """Return the indices of the first occurrence of each key, in their original order."""
+    _, first = np.unique(keys, return_index=True)
+    return np.sort(first)
+
+
+def _seconds(ns: np.ndarray) -> np.ndarray:
+    """Return integer nanosecond stamps as float seconds, computed as sec + nanosec 1e-9."""
+    return (ns // 1_000_000_000) + (ns % 1_000_000_000) * 1e-9
+
+
+def _unclosed(path: Path) -> str | None:
+    """Return why a bag directory is not a closed bag, or None if it has its metadata.yaml."""
+    if not path.is_dir() or (path / 'metadata.yaml').exists():
+        return None
+    if any(p.suffix in ('.mcap', '.db3') for p in path.iterdir()):
+        return (f'{path}: no metadata.yaml: the recording was not closed (recorder killed?); '
+                f'run `reindex {path}` to recover it, then analyze it')
+    return f'{path}: not a bag (no metadata.yaml, no .mcap or .db3 file)'
+
+
 def read_bag(path: str | Path, namespace: str = '', measurement: str = 'joint_states',
              reference: str = 'reference', command: str = 'voltage_command',
-             weights: str = 'laguerre_weights',
-             reference_stamped: str = 'reference_stamped') -> BagSignals:
+             weights: str = 'laguerre_weights', reference_stamped: str = 'reference_stamped',
+             reference_range: tuple[float, float] = REFERENCE_RANGE) -> BagSignals:
     """
     Read the controller's topics from a rosbag2 bag: a directory (mcap or sqlite3) or a file.
 
     Relative topic names are taken in ``namespace``. The measurement topic (JointState) is
     required; the others are read when present and listed in ``missing`` otherwise.
 
+    A sample published twice (a lockstep plant re-publishes one after a timeout; the weights
+    and reference_stamped of a sample may repeat too) counts once: the first message of each
+    stamp is kept, and the repeats dropped are counted in ``duplicates``. A reference that is
+    not finite or lies outside ``reference_range`` (m) is ignored, as the controller refuses it:
+    the last accepted one stays in force (before the first accepted one: the first accepted
+    one); they are counted in ``refused_references``. A message that does not deserialise is
+    skipped and counted in ``unreadable``.
+
     Raises
     ------
     BagError
-        If the bag cannot be opened or read (missing, corrupt, truncated), or has no
-        measurement.
+        If the bag cannot be opened or read (missing, not closed, corrupt, truncated), or has
+        no measurement.
 
     """
     from rosbags.highlevel import AnyReader
     path = Path(path)
     if not path.exists():
         raise BagError(f'{path}: no such bag')
-    names = {key: _topic(namespace, name) for key, name in (
+    try:
+        unclosed = _unclosed(path)
+    except OSError as error:
+        raise BagError(f'{path}: cannot read the bag ({error.strerror or error})') from None
+    if unclosed:
+        raise BagError(unclosed)
+    names = {key: topic_name(namespace, name) for key, name in (
         ('measurement', measurement), ('reference', reference), ('command', command),
         ('weights', weights), ('reference_stamped', reference_stamped))}
     series: dict[str, list] = {key: [] for key in names}
+    unreadable: dict[str, int] = {}
+    wrong_type: dict[str, str] = {}
     try:
         with AnyReader([path]) as reader:
             counts = {c.topic: c.msgcount for c in reader.connections}
-            wanted = {c.topic: c for c in reader.connections if c.topic in names.values()}
-            if names['measurement'] not in wanted:
+            key_of = {topic: key for key, topic in names.items()}
+            wanted = []
+            for c in reader.connections:
+                key = key_of.get(c.topic)
+                if key is None:
+                    continue
+                if c.msgtype == EXPECTED_TYPES[key]:
+                    wanted.append(c)
+                else:
+                    wrong_type[key] = c.msgtype
+            if names['measurement'] not in {c.topic for c in wanted}:
+                if 'measurement' in wrong_type:
+                    raise BagError(f'{path}: the measurement topic {names["measurement"]} is '
+                                   f'{wrong_type["measurement"]}, not '
+                                   f'{EXPECTED_TYPES["measurement"]}')
                 raise BagError(f'{path}: no measurement topic {names["measurement"]} '
                                f'(topics: {", ".join(sorted(counts)) or "none"})')
-            key_of = {topic: key for key, topic in names.items()}
-            for connection, stamp, raw in reader.messages(connections=list(wanted.values())):
-                m = reader.deserialize(raw, connection.msgtype)
+            for connection, stamp, raw in reader.messages(connections=wanted):
                 key = key_of[connection.topic]
-                if key == 'reference_stamped':
-                    if len(m.position):
-                        series[key].append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                            m.position[0]))
-                elif key == 'measurement':
-                    series[key].append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                        m.position[0], m.effort[0] if len(m.effort) else math.nan))
-                elif key == 'weights':
-                    offset = m.layout.data_offset
-                    data = list(m.data)
-                    series[key].append(([data[0]] if offset >= 1 else [stamp * 1e-9])
-                                       + data[offset:])
-                else:
-                    series[key].append((stamp * 1e-9, m.data))
+                try:
+                    m = reader.deserialize(raw, connection.msgtype)
+                    if key in ('reference_stamped', 'measurement'):
+                        if not len(m.position):
+                            raise ValueError('no position')
+                        ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                        row: tuple = (ns, float(m.position[0]))
+                        if key == 'measurement':
+                            row += (float(m.effort[0]) if len(m.effort) else math.nan,)
+                    elif key == 'weights':
+                        offset = m.layout.data_offset
+                        data = [float(x) for x in m.data]
+                        row = (([data[0]] if offset >= 1 else [stamp * 1e-9]) + data[offset:],
+                               offset >= 1)
+                    else:
+                        row = (stamp * 1e-9, float(m.data))
+                except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
+                    unreadable[connection.topic] = unreadable.get(connection.topic, 0) + 1
+                    continue
+                series[key].append(row)
     except BagError:
         raise
-    except Exception as error:  # rosbags raises several kinds for broken files
-        raise BagError(f'{path}: cannot read the bag ({type(error).__name__}: {error}); '
-                       'it may be truncated or corrupt') from None
+    except Exception as error:  # noqa: B902 (rosbags raises several kinds for broken files)
+        hint = f'; `reindex --force {path}` recovers what is readable' if path.is_dir() else ''
+        raise BagError(f'{path}: cannot read the bag ({type(error).__name__}: '
+                       f'{" ".join(str(error).split())}); it may be truncated or corrupt'
+                       f'{hint}') from None
     if not series['measurement']:
-        raise BagError(f'{path}: the measurement topic {names["measurement"]} is empty')
-    data = np.array(series['measurement'], dtype=float)
-    order = np.argsort(data[:, 0], kind='stable')
-    time, output, applied = data[order, 0], data[order, 1], data[order, 2]
+        raise BagError(f'{path}: the measurement topic {names["measurement"]} is empty'
+                       + (' (no message of it is readable)' if unreadable else ''))
+    duplicates: dict[str, int] = {}
+
+    def unique(key: str, stamps: np.ndarray) -> np.ndarray:
+        keep = _first_of_each(stamps)
+        if keep.size < stamps.size:
+            duplicates[names[key]] = int(stamps.size - keep.size)
+        return keep
+
+    ns = np.array([row[0] for row in series['measurement']], dtype=np.int64)
+    values = np.array([row[1:] for row in series['measurement']], dtype=float)
+    keep = unique('measurement', ns)
+    ns, values = ns[keep], values[keep]
+    order = np.argsort(ns, kind='stable')
+    time = _seconds(ns[order])
+    output, applied = values[order, 0], values[order, 1]
+    low, high = reference_range
+    refused = 0
+
+    def accepted(r: np.ndarray) -> np.ndarray:
+        nonlocal refused
+        good = np.isfinite(r[:, 1]) & (r[:, 1] >= low) & (r[:, 1] <= high)
+        refused += int(np.count_nonzero(~good))
+        return r[good]
+
     ref = None
     if series['reference_stamped']:
-        r = np.array(series['reference_stamped'], dtype=float)
-        r = r[np.argsort(r[:, 0], kind='stable')]
-        # the stamps are sample times (ns in the bag, floats here): match within a microsecond
-        index = np.searchsorted(r[:, 0], time + 1e-6, side='right') - 1
-        ref = r[np.clip(index, 0, None), 1]
-    elif series['reference']:
-        r = np.array(series['reference'], dtype=float)
-        index = np.searchsorted(r[:, 0], time, side='right') - 1
-        ref = r[np.clip(index, 0, None), 1]  # before the first message: the first value
+        stamped_ns = np.array([row[0] for row in series['reference_stamped']], dtype=np.int64)
+        keep = unique('reference_stamped', stamped_ns)
+        r = accepted(np.column_stack([
+            _seconds(stamped_ns), [row[1] for row in series['reference_stamped']]])[keep])
+        if r.size:
+            r = r[np.argsort(r[:, 0], kind='stable')]
+            # the stamps are sample times (ns in the bag, floats here): match within a microsecond
+            index = np.searchsorted(r[:, 0], time + 1e-6, side='right') - 1
+            ref = r[np.clip(index, 0, None), 1]
+    if ref is None and series['reference']:
+        r = accepted(np.array(series['reference'], dtype=float))
+        if r.size:
+            index = np.searchsorted(r[:, 0], time, side='right') - 1
+            ref = r[np.clip(index, 0, None), 1]  # before the first message: the first value
     cmd_t = cmd = None
     if series['command']:
         c = np.array(series['command'], dtype=float)
         cmd_t, cmd = c[:, 0], c[:, 1]
     w_t = w = None
     if series['weights']:
-        w_all = np.array(series['weights'], dtype=float)
-        w_t, w = w_all[:, 0], w_all[:, 1:]
-    missing = [names[k] for k in ('reference', 'command', 'weights') if not series[k]]
-    return BagSignals(time, output, applied, ref, cmd_t, cmd, w_t, w, counts, missing)
+        rows = series['weights']
+        width = max(len(row[0]) for row in rows)
+        odd = sum(len(row[0]) != width for row in rows)
+        if odd:  # a damaged message
+            unreadable[names['weights']] = unreadable.get(names['weights'], 0) + odd
+            rows = [row for row in rows if len(row[0]) == width]
+        w_all = np.array([row[0] for row in rows], dtype=float)
+        stamped = np.array([row[1] for row in rows], dtype=bool)
+        keep = np.flatnonzero(~stamped)  # stamped by receipt: no repeats to find
+        if stamped.any():  # repeats: the same sample time (data[0]) more than once
+            keep = np.sort(np.concatenate([keep, np.flatnonzero(stamped)[
+                unique('weights', w_all[stamped, 0])]]))
+        w_t, w = w_all[keep, 0], w_all[keep, 1:]
+    missing = [names[k] + (f' ({wrong_type[k]}, not {EXPECTED_TYPES[k]})' if k in wrong_type
+                           else '')
+               for k in ('reference', 'command', 'weights') if not series[k]]
+    return BagSignals(time, output, applied, ref, cmd_t, cmd, w_t, w, counts, missing,
+                      duplicates, refused, unreadable)

@@ -6,7 +6,25 @@ this package's recorder or by ``ros2 bag record``. Prints the criteria of each s
 means (README, "Criteria"); ``--json FILE`` writes them; ``--plots DIR`` writes PNGs like the
 paper's figures: output and reference, tracking error, control signal, identified weights and
 identification error. A bag without some topics is analysed as far as it goes, and the
-missing topics are named. A bag that cannot be read gives a clear error (exit code 2).
+missing topics are named.
+
+Off the happy path, one line on stderr names the problem and the exit code is 2: a bag that
+cannot be read (missing, truncated, corrupt, another package's topics), no measurement, fewer
+than two samples, no reference (the summary and any plots are still written), bad arguments.
+
+- A bag directory without metadata.yaml (the recorder was killed) is not recovered here: the
+  line says to run ``reindex BAG``. Recovery rewrites the bag and sets the damaged file aside,
+  which a command that reads should not do on its own; doing it into a temporary copy instead
+  would rewrite the whole bag (hundreds of MB for a long run) at every analyze, and would
+  compute criteria from a run cut short without the user having asked for it. ``reindex``
+  does it once, says what it recovered, and leaves a bag every tool reads.
+- References are taken as the controller takes them: one that is not finite or lies outside
+  ``--reference-range`` (default: the widest band of the controllers in config/, -2 to 5.5 mm)
+  was refused by the controller, which kept the last accepted one; so does the analysis, and
+  it says how many it ignored. Criteria computed with a refused 1e9 m or NaN reference would
+  describe steps the controller never took; refusing the whole bag would throw away a run the
+  controller handled as designed. With no accepted reference there are no criteria (exit 2).
+- Samples published twice (a lockstep re-publication) count once; the repeats are counted.
 """
 
 from __future__ import annotations
@@ -19,43 +37,54 @@ import sys
 
 import numpy as np
 
-from . import analysis
+from . import analysis, cli
 from .loop import LoopSettings, make_model, profile, PROFILES
 from .model_input import ModelInput
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
-    parser = argparse.ArgumentParser(prog='analyze', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='analyze', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
     parser.add_argument('--namespace', default='', help='namespace of the relative topics')
     parser.add_argument('--measurement-topic', default='joint_states')
     parser.add_argument('--reference-topic', default='reference')
     parser.add_argument('--command-topic', default='voltage_command')
     parser.add_argument('--weights-topic', default='laguerre_weights')
-    parser.add_argument('--smoothing', type=float, default=0.05, metavar='S',
+    parser.add_argument('--reference-stamped-topic', default='reference_stamped')
+    parser.add_argument('--smoothing', type=cli.non_negative, default=0.05, metavar='S',
                         help='centred moving average on y, s (default: %(default)s)')
-    parser.add_argument('--band', type=float, default=0.05,
+    parser.add_argument('--band', type=cli.positive, default=0.05,
                         help='settling band, share of the step (default: %(default)s)')
+    parser.add_argument('--reference-range', type=cli.finite, nargs=2,
+                        default=analysis.REFERENCE_RANGE, metavar=('LOW', 'HIGH'),
+                        help='references accepted, m: the controller refuses the others '
+                             '(default: %(default)s)')
     parser.add_argument('--profile', choices=tuple(PROFILES), default='robust',
                         help='the controller profile of the run: its Laguerre model gives the '
                              'identification error (default: %(default)s)')
     pole = parser.add_mutually_exclusive_group()
-    pole.add_argument('--pole', type=float, default=None,
+    pole.add_argument('--pole', type=cli.finite, default=None,
                       help='Laguerre pole a, over the profile (the paper: 0.9)')
-    pole.add_argument('--pole-time-constant', type=float, default=None, metavar='S',
+    pole.add_argument('--pole-time-constant', type=cli.positive, default=None, metavar='S',
                       help='Laguerre time constant, s, over the profile (rig B: 7.7)')
-    parser.add_argument('--model-period', type=float, default=None, metavar='S',
-                        help='model period, s, over the profile')
+    parser.add_argument('--model-period', type=cli.non_negative, default=None, metavar='S',
+                        help='model period, s, over the profile (0: the sample period)')
     parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
                         default='voltage', help='for the identification error')
-    parser.add_argument('--limits', type=float, nargs=2, default=None, metavar=('LOW', 'HIGH'),
+    parser.add_argument('--limits', type=cli.finite, nargs=2, default=None,
+                        metavar=('LOW', 'HIGH'),
                         help='command limits, V, for the chatter figures (default: 0 3, or '
                              '-3 3 when the command goes negative)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write the criteria as JSON')
     parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    for name in ('reference_range', 'limits'):
+        pair = getattr(args, name)
+        if pair is not None and not pair[0] < pair[1]:
+            parser.error(f'argument --{name.replace("_", "-")}: LOW must be below HIGH')
+    return args
 
 
 def model_settings(args: argparse.Namespace, order: int) -> LoopSettings:
@@ -150,37 +179,69 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Analyse a bag and print the criteria."""
-    args = parse_args(argv)
+    """Analyse a bag and print the criteria; 2 (one line on stderr) for bad input."""
+    try:
+        args = parse_args(argv)
+    except cli.UsageError as error:
+        return cli.fail('analyze', error)
     try:
         signals = analysis.read_bag(args.bag, args.namespace, args.measurement_topic,
                                     args.reference_topic, args.command_topic,
-                                    args.weights_topic)
+                                    args.weights_topic, args.reference_stamped_topic,
+                                    tuple(args.reference_range))
     except analysis.BagError as error:
-        print(f'analyze: {error}', file=sys.stderr)
-        return 2
+        return cli.fail('analyze', error)
+    try:
+        return report(args, signals)
+    except OSError as error:  # --json or --plots where nothing can be written
+        return cli.fail('analyze', cli.os_error(error))
+    except (ValueError, ArithmeticError) as error:  # data no criteria can be computed from
+        return cli.fail('analyze', f'{args.bag}: no criteria: {error}')
+
+
+def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
+    """Print (and write) what a bag gives; return the exit code."""
     duration = signals.time[-1] - signals.time[0]
     print(f'{args.bag}: {signals.time.size} samples over {duration:.1f} s; '
           + ', '.join(f'{t} {n}' for t, n in sorted(signals.topics.items())))
     if signals.missing:
         print('missing: ' + ', '.join(signals.missing) + ' (analysed without them)')
+    if signals.duplicates:
+        print('repeated samples dropped (the first of each stamp kept): '
+              + ', '.join(f'{t} {n}' for t, n in sorted(signals.duplicates.items())))
+    if signals.unreadable:
+        print('unreadable messages skipped: '
+              + ', '.join(f'{t} {n}' for t, n in sorted(signals.unreadable.items())))
+    low_ref, high_ref = args.reference_range
+    if signals.refused_references:
+        print(f'references ignored: {signals.refused_references} not finite or outside '
+              f'[{low_ref:g}, {high_ref:g}] m (refused by the controller, which kept the last '
+              'accepted one)')
+    problem = None
+    if signals.time.size < 2:
+        problem = f'{args.bag}: {signals.time.size} sample: too few for criteria'
+    elif signals.reference is None:
+        topic = analysis.topic_name(args.namespace, args.reference_topic)
+        problem = (f'{args.bag}: no accepted reference on {topic} '
+                   f'({signals.refused_references} refused): no criteria'
+                   if signals.refused_references
+                   else f'{args.bag}: no reference topic {topic}: no criteria')
     applied = signals.command if signals.command is not None else signals.applied
-    print(f'control signal within [{np.nanmin(applied):.3f}, {np.nanmax(applied):.3f}] V')
+    if np.isfinite(applied).any():
+        print(f'control signal within [{np.nanmin(applied):.3f}, {np.nanmax(applied):.3f}] V')
     error = None
-    if signals.weights is not None:
+    if signals.weights is not None and signals.time.size >= 2:
         dt = float(np.median(np.diff(signals.time)))
         try:
             error = identification_error(signals, model_settings(args, signals.weights.shape[1]),
                                          dt)
-        except ValueError as problem:
-            print(f'analyze: no identification error: {problem}', file=sys.stderr)
+        except (ValueError, ArithmeticError) as reason:
+            print(f'analyze: no identification error: {cli.one_line(reason)}', file=sys.stderr)
     if error is not None and np.isfinite(error).any():
         print(f'identification error: mean {np.nanmean(error):.3e} m, '
               f'variance {np.nanvar(error):.3e} m^2')
     result = None
-    if signals.reference is None:
-        print('no reference topic: no criteria')
-    else:
+    if problem is None:
         rows = analysis.steps(signals.time, signals.reference, signals.output, args.band,
                               args.smoothing)
         print(analysis.table(rows))
@@ -196,11 +257,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         payload = result or {'steps': [], 'mean': None}
         payload['missing'] = signals.missing
+        payload['duplicates'] = signals.duplicates
+        payload['refused_references'] = signals.refused_references
         args.json.write_text(json.dumps(analysis.json_safe(payload), indent=2, allow_nan=False))
         print(f'wrote {args.json}')
     if args.plots:
         for path in plot(signals, error, args.plots):
             print(f'wrote {path}')
+    if problem is not None:
+        return cli.fail('analyze', problem)
     return 0
 
 

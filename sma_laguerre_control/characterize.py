@@ -21,14 +21,14 @@ import time
 
 import numpy as np
 
-from . import characterization as ch
-from .plant import AntagonisticPair, load_rig, ScenarioError, SingleWire
+from . import characterization as ch, cli
+from .plant import AntagonisticPair, ScenarioError, SingleWire
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
-    parser = argparse.ArgumentParser(prog='characterize', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='characterize', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--out', type=Path, default=Path('runs') / 'characterize',
                         help='folder for the PNG files (default: %(default)s)')
     parser.add_argument('--rig-a', default='single_wire', metavar='NAME_OR_FILE',
@@ -104,20 +104,30 @@ def plot_pair(rig_b, path: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the figures and write the plots."""
-    args = parse_args(argv)
+    """Print the figures and write the plots; 2 (one line on stderr) for bad input."""
     try:
-        rig_a = load_rig(args.rig_a)
-        rig_b = load_rig(args.rig_b)
+        args = parse_args(argv)
+    except cli.UsageError as error:
+        return cli.fail('characterize', error)
+    try:
+        rig_a = cli.load_rig(args.rig_a)
+        rig_b = cli.load_rig(args.rig_b)
+        if not args.no_plots:
+            args.out.mkdir(parents=True, exist_ok=True)
     except ScenarioError as error:
-        print(f'characterize: {error}', file=sys.stderr)
-        return 2
+        return cli.fail('characterize', error)
+    except OSError as error:
+        return cli.fail('characterize', f'--out {args.out}: {error.strerror or error}')
+    for rig, kind in ((rig_a, 'single_wire'), (rig_b, 'antagonistic')):
+        if rig.kind != kind:
+            option = '--rig-a' if kind == 'single_wire' else '--rig-b'
+            return cli.fail('characterize', f'{rig.path}: a rig of kind {rig.kind}; {option} '
+                                            f'takes one of kind {kind}')
     start = time.perf_counter()
     figures = ch.figures(rig_a, rig_b)
     print(f'rig A: {rig_a.path}\nrig B: {rig_b.path}')
     print('\n'.join(figures.lines()))
     if not args.no_plots:
-        args.out.mkdir(parents=True, exist_ok=True)
         for name, plot, rig in (('fig4_hysteresis.png', plot_hysteresis, rig_a),
                                 ('step_responses.png', plot_steps, rig_a),
                                 ('fig13_antagonistic.png', plot_pair, rig_b)):

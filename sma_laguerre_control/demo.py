@@ -22,7 +22,7 @@ from pathlib import Path
 import sys
 import time
 
-from . import analyze
+from . import analyze, cli
 from .graph import Graph, RIG_NODES
 from .plant.scenario import load_reference, load_rig, ScenarioError
 from .tuning import tune_rig
@@ -30,29 +30,41 @@ from .tuning import tune_rig
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
-    parser = argparse.ArgumentParser(prog='demo', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='demo', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--rig', default='single_wire', metavar='NAME_OR_FILE',
                         help='a rig in sim/rigs (single_wire, antagonistic) or a rig file')
     parser.add_argument('--profile', choices=('robust', 'paper'), default='robust',
                         help='controller profile (default: %(default)s)')
-    parser.add_argument('--duration', type=float, default=None, metavar='S',
+    parser.add_argument('--duration', type=cli.positive, default=None, metavar='S',
                         help='simulated seconds (default: the whole protocol)')
     parser.add_argument('--runs', type=Path, default=Path('runs'), help='output folder')
-    parser.add_argument('--domain-id', type=int,
-                        default=int(os.environ.get('ROS_DOMAIN_ID', '42')),
-                        help='ROS domain (default: $ROS_DOMAIN_ID or 42)')
-    return parser.parse_args(argv)
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS domain, 0-232 (default: $ROS_DOMAIN_ID or 42)')
+    args = parser.parse_args(argv)
+    if args.domain_id is None:
+        text = os.environ.get('ROS_DOMAIN_ID', '').strip() or '42'
+        if not text.isdigit():
+            parser.error(f'ROS_DOMAIN_ID={text!r} is not a domain id; give --domain-id')
+        args.domain_id = int(text)
+    if not 0 <= args.domain_id <= 232:
+        parser.error(f'argument --domain-id: {args.domain_id} is not a ROS domain id (0-232)')
+    return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the demo and print the tracking result."""
-    args = parse_args(argv)
+    """Run the demo and print the tracking result; 2 (one line on stderr) for bad input."""
     try:
-        rig = load_rig(args.rig)
+        args = parse_args(argv)
+    except cli.UsageError as error:
+        return cli.fail('demo', error)
+    try:
+        rig = cli.load_rig(args.rig)
+        args.runs.mkdir(parents=True, exist_ok=True)
     except ScenarioError as error:
-        print(f'demo: {error}', file=sys.stderr)
-        return 2
+        return cli.fail('demo', error)
+    except OSError as error:
+        return cli.fail('demo', f'--runs {args.runs}: {error.strerror or error}')
     duration = args.duration or load_reference('variable_steps').duration
     run = args.runs / f'demo_{rig.name}_{args.profile}_{datetime.now():%Y%m%d_%H%M%S}'
     bag = run / 'bag'
@@ -67,9 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         try:
             _model, recommendation = tune_rig(rig)
-        except ValueError as error:
-            print(f'demo: cannot tune {rig.path}: {error}', file=sys.stderr)
-            return 2
+        except (ValueError, ArithmeticError) as error:
+            return cli.fail('demo', f'cannot tune {rig.path}: {error}')
         tuned = recommendation.settings()
         model_args += ['--pole-time-constant', repr(tuned['pole_time_constant']),
                        '--model-period', repr(tuned['model_period'])]

@@ -20,9 +20,9 @@ import sys
 import time
 from typing import Any
 
-from . import analysis, experiments as ex
+from . import analysis, cli, experiments as ex
 from .loop import make_identifier, profile, PROFILES
-from .plant.scenario import load_rig, ScenarioError
+from .plant.scenario import ScenarioError
 from .report import fmt
 
 EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline',
@@ -149,14 +149,14 @@ def _run(item: tuple[int, ex.Spec]) -> tuple[int, ex.Result]:
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
-    parser = argparse.ArgumentParser(prog='sweep', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='sweep', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('experiments', nargs='*', metavar='EXPERIMENT',
                         help=f'some of: {" ".join(EXPERIMENTS)} check (default: all)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write one entry per run')
     parser.add_argument('--report', type=Path, default=Path('docs') / 'results.md',
                         help='markdown report; figures go beside it (default: %(default)s)')
-    parser.add_argument('--duration', type=float, default=None, metavar='S',
+    parser.add_argument('--duration', type=cli.positive, default=None, metavar='S',
                         help='shorten every run to S simulated seconds (default: the protocol)')
     parser.add_argument('--profiles', nargs='+', choices=PROFILE_NAMES,
                         default=list(PROFILE_NAMES), help='controller profiles (default: both)')
@@ -173,34 +173,41 @@ def _rigs(names: Sequence[str]) -> Rigs:
     """Return the rigs to run: the shipped ones, with those given in place of their kind."""
     rigs = Rigs()
     for name in names:
-        rig = load_rig(name)
+        rig = cli.load_rig(name)
         rigs = replace(rigs, **{'b' if rig.kind == 'antagonistic' else 'a': str(rig.path)})
     return rigs
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the experiments and write the report."""
-    args = parse_args(argv)
+    """Run the experiments and write the report; 2 (one line on stderr) for bad input."""
+    try:
+        args = parse_args(argv)
+    except cli.UsageError as error:
+        return cli.fail('sweep', error)
     chosen = args.experiments or [*EXPERIMENTS, 'check']
     for name in chosen:
         if name not in (*EXPERIMENTS, 'check'):
-            print(f'sweep: unknown experiment {name!r}; choose from '
-                  f'{" ".join((*EXPERIMENTS, "check"))}', file=sys.stderr)
-            return 2
-    bad_duration = args.duration is not None and not args.duration > 0.0
-    if args.seeds < 1 or args.processes < 1 or bad_duration:
-        print('sweep: --seeds and --processes must be >= 1 and --duration > 0', file=sys.stderr)
-        return 2
+            return cli.fail('sweep', f'unknown experiment {name!r}; choose from '
+                                     f'{" ".join((*EXPERIMENTS, "check"))}')
+    if args.seeds < 1 or args.processes < 1:
+        return cli.fail('sweep', '--seeds and --processes must be >= 1')
     try:
         rigs = _rigs(args.rig)
         if 'robust' in args.profiles:  # tune here: a rig that cannot be tuned stops it now
             for rig in (rigs.a, rigs.b):
-                loaded = load_rig(rig)
+                loaded = cli.load_rig(rig)
                 settings = profile('robust', **ex.tuned_settings(loaded))
                 make_identifier(settings, ex.DT)
-    except (ScenarioError, ValueError) as error:
-        print(f'sweep: {error}', file=sys.stderr)
-        return 2
+    except (ScenarioError, ValueError, ArithmeticError) as error:
+        return cli.fail('sweep', error)
+    try:
+        for path in (args.report, args.json):  # before the runs, not after them
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                if path.is_dir():
+                    raise IsADirectoryError(21, 'is a directory', str(path))
+    except OSError as error:
+        return cli.fail('sweep', f'cannot write there: {cli.os_error(error)}')
     pi = None
     tuning = None
     if 'baseline' in chosen:
@@ -228,14 +235,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     elapsed = time.perf_counter() - start
     print(f'sweep: {len(runs)} runs in {elapsed:.1f} s of wall time', flush=True)
     done_results = [r for r in results if r is not None]
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        entries = analysis.json_safe([r.entry() for r in done_results])
-        args.json.write_text(json.dumps(entries, indent=2, allow_nan=False) + '\n')
-        print(f'wrote {args.json}')
     from .report import write_report
-    written = write_report(args.report, done_results, elapsed, tuning, pi, args.duration,
-                           args.processes)
+    try:
+        if args.json:
+            entries = analysis.json_safe([r.entry() for r in done_results])
+            args.json.write_text(json.dumps(entries, indent=2, allow_nan=False) + '\n')
+            print(f'wrote {args.json}')
+        written = write_report(args.report, done_results, elapsed, tuning, pi, args.duration,
+                               args.processes)
+    except OSError as error:
+        return cli.fail('sweep', f'cannot write there: {cli.os_error(error)}')
     for path in written:
         print(f'wrote {path}')
     return 0

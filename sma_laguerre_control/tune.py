@@ -20,30 +20,31 @@ import sys
 
 import numpy as np
 
+from . import cli
 from .model_input import ModelInput
 from .tuning import fit_step, recommend, rig_step
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
-    parser = argparse.ArgumentParser(prog='tune', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='tune', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('--rig', metavar='NAME_OR_FILE', help='a simulated rig')
     source.add_argument('--bag', type=Path, help='a bag holding an open-loop step')
     source.add_argument('--csv', type=Path, metavar='FILE', help='time,voltage,output columns')
-    parser.add_argument('--voltage', type=float, default=None, metavar='V',
+    parser.add_argument('--voltage', type=cli.finite, default=None, metavar='V',
                         help='--rig: the step (default: the supply limit)')
     parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
                         default='voltage', help='the model input the gain is per')
-    parser.add_argument('--sample-rate', type=float, default=1000.0, metavar='HZ',
+    parser.add_argument('--sample-rate', type=cli.positive, default=1000.0, metavar='HZ',
                         help='of the controller (default: %(default)s)')
     return parser.parse_args(argv)
 
 
 def _record(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if args.rig is not None:
-        return rig_step(args.rig, args.voltage, dt=1.0 / args.sample_rate)
+        return rig_step(cli.load_rig(args.rig), args.voltage, dt=1.0 / args.sample_rate)
     if args.bag is not None:
         from .analysis import read_bag
         signals = read_bag(args.bag)
@@ -59,20 +60,24 @@ def _record(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Fit the step and print the recommendation."""
-    args = parse_args(argv)
-    if not args.sample_rate > 0.0:
-        print('tune: --sample-rate must be > 0', file=sys.stderr)
-        return 2
+    """Fit the step and print the recommendation; 2 (one line on stderr) for bad input."""
+    try:
+        args = parse_args(argv)
+    except cli.UsageError as error:
+        return cli.fail('tune', error)
+    if not 1.0 <= args.sample_rate <= 10000.0:  # the nodes' sample_rate range
+        return cli.fail('tune', f'--sample-rate must lie in [1, 10000] Hz, got '
+                                f'{args.sample_rate:g}')
     from .analysis import BagError
     from .plant.scenario import ScenarioError
     try:
         time, voltage, output = _record(args)
         model = fit_step(time, voltage, output, args.model_input)
         recommendation = recommend(model, 1.0 / args.sample_rate)
-    except (ValueError, ScenarioError, BagError, OSError) as error:
-        print(f'tune: {error}', file=sys.stderr)
-        return 2
+    except (ValueError, ArithmeticError, ScenarioError, BagError) as error:
+        return cli.fail('tune', error)
+    except OSError as error:
+        return cli.fail('tune', cli.os_error(error))
     unit = 'm/V' if args.model_input == 'voltage' else 'm/V^2'
     print(f'open-loop step of {model.step:g} ({args.model_input}): output change '
           f'{model.change * 1e3:.4f} mm, static gain {model.static_gain:.4g} {unit}, dead time '

@@ -1,6 +1,7 @@
 """analyze reads bags from several writers and storages, and refuses broken ones clearly."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -105,7 +106,8 @@ def test_analyze_prints_writes_json_and_plots(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'missing: /voltage_command, /laguerre_weights' in out and 'means: MO' in out
     report = json.loads((tmp_path / 'c.json').read_text())
-    assert set(report) == {'steps', 'mean', 'chatter', 'missing'}
+    assert set(report) == {'steps', 'mean', 'chatter', 'missing', 'duplicates',
+                           'refused_references'}
     assert set(report['mean']) == {'MO', 'MST', 'MSSE', 'MOS'}
     assert set(report['steps'][0]) == {'start_s', 'reference', 'overshoot_pct',
                                        'settling_time_s', 'steady_state_error_pct',
@@ -160,3 +162,166 @@ def test_reference_stamped_names_the_sample_a_late_float64_does_not(tmp_path):
         bag = analysis.read_bag(path)
         first_low = int(np.flatnonzero(bag.reference == 1e-3)[0])
         assert first_low == (1000 if stamped else 1003), stamped
+
+
+def write_bag(path, items, storage=StoragePlugin.MCAP):
+    """Write (topic, type, receive ns, message) items as a closed bag."""
+    with Writer(path, version=9, storage_plugin=storage) as writer:
+        connections = {}
+        for topic, kind, ns, message in items:
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, kind, typestore=TYPESTORE)
+            writer.write(connections[topic], ns, TYPESTORE.serialize_cdr(message, kind))
+
+
+def one_line_error(capsys):
+    """Return the stderr of a command, checked to be one line naming the command."""
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and err.startswith('analyze: ') and 'Traceback' not in err, err
+    return err
+
+
+def test_repeated_samples_count_once(tmp_path, capsys):
+    """A lockstep plant's re-publication (same stamp) twice in the bag: the first one counts."""
+    Float64MultiArray = TYPESTORE.types['std_msgs/msg/Float64MultiArray']
+    layout = TYPESTORE.types['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=1)
+
+    def weights(seconds, value):
+        return Float64MultiArray(layout=layout, data=np.array([seconds, value, 2.0]))
+
+    items = []
+    for topic, kind, ns, message in messages():
+        items.append((topic, kind, ns, message))
+        if topic == '/joint_states':
+            seconds = ns * 1e-9
+            items.append(('/laguerre_weights', 'std_msgs/msg/Float64MultiArray', ns + 10,
+                          weights(seconds, 1.0)))
+            if ns % 100_000_000 == 0:  # every 100th sample again, 0.5 ms later, then weights
+                items.append((topic, kind, ns + 500_000, joint_state(ns, 9.0)))
+                items.append(('/laguerre_weights', 'std_msgs/msg/Float64MultiArray',
+                              ns + 500_010, weights(seconds, 5.0)))
+    write_bag(tmp_path / 'bag', items)
+    bag = analysis.read_bag(tmp_path / 'bag')
+    assert bag.duplicates == {'/joint_states': 80, '/laguerre_weights': 80}
+    assert bag.time.size == 8000 and not np.any(bag.output == 9.0)
+    assert bag.weights.shape == (8000, 2) and not np.any(bag.weights[:, 0] == 5.0)
+    rows = analysis.steps(bag.time, bag.reference, bag.output)
+    assert [r.as_dict() for r in rows] == [r.as_dict() for r in expected()]
+    assert analyze.main([str(tmp_path / 'bag'), '--json', str(tmp_path / 'c.json')]) == 0
+    assert ('repeated samples dropped (the first of each stamp kept): /joint_states 80, '
+            '/laguerre_weights 80') in capsys.readouterr().out
+    assert json.loads((tmp_path / 'c.json').read_text())['duplicates'] == bag.duplicates
+
+
+def test_repeated_stamped_references_count_once(tmp_path):
+    t, reference, y = signals(1.0)
+    items = []
+    for k in range(t.size):
+        ns = int(round(t[k] * 1e9))
+        level = 2e-3 if k < 500 else 1e-3
+        for value in ((level, 3e-3) if k in (500, 700) else (level,)):  # a repeat, another value
+            items.append(('/reference_stamped', 'sensor_msgs/msg/JointState', ns,
+                          joint_state(ns, value, 'reference')))
+        items.append(('/joint_states', 'sensor_msgs/msg/JointState', ns, joint_state(ns, y[k])))
+    write_bag(tmp_path / 'bag', items)
+    bag = analysis.read_bag(tmp_path / 'bag')
+    assert bag.duplicates == {'/reference_stamped': 2}
+    assert np.array_equal(bag.reference, np.where(np.arange(t.size) < 500, 2e-3, 1e-3))
+
+
+def test_refused_references_are_ignored_as_the_controller_ignores_them(tmp_path, capsys):
+    """NaN, inf, -1 and 1e9 m between the protocol's references: the same criteria as without."""
+    Float64 = TYPESTORE.types['std_msgs/msg/Float64']
+    items = []
+    for topic, kind, ns, message in messages():
+        items.append((topic, kind, ns, message))
+        if topic == '/joint_states' and ns in (1_000_000_000, 2_000_000_000, 5_000_000_000,
+                                               6_000_000_000):
+            bad = {1: math.nan, 2: math.inf, 5: -1.0, 6: 1e9}[ns // 1_000_000_000]
+            items.append(('/reference', 'std_msgs/msg/Float64', ns + 1, Float64(data=bad)))
+    write_bag(tmp_path / 'bag', items)
+    bag = analysis.read_bag(tmp_path / 'bag')
+    assert bag.refused_references == 4
+    rows = analysis.steps(bag.time, bag.reference, bag.output)
+    assert [r.as_dict() for r in rows] == [r.as_dict() for r in expected()]
+    assert analyze.main([str(tmp_path / 'bag')]) == 0
+    out = capsys.readouterr().out
+    assert 'references ignored: 4 not finite or outside [-0.002, 0.0055] m' in out
+    assert 'means: MO' in out
+    # A narrower band given: the 2 mm step is refused too, the 1 mm one stays.
+    assert analyze.main([str(tmp_path / 'bag'), '--reference-range', '0', '0.0015']) == 0
+    assert 'references ignored: 5' in capsys.readouterr().out
+    # Nothing accepted: no criteria, one line.
+    assert analyze.main([str(tmp_path / 'bag'), '--reference-range', '0.1', '0.2']) == 2
+    assert 'no accepted reference on /reference (6 refused): no criteria' in \
+        one_line_error(capsys)
+
+
+def test_the_default_reference_range_is_the_widest_of_the_configs():
+    import yaml
+    from sma_laguerre_control.graph import Graph
+    bands = [yaml.safe_load(Graph.config(rig).read_text())['controller']['ros__parameters']
+             for rig in ('single_wire', 'antagonistic')]
+    assert analysis.REFERENCE_RANGE == (min(b['reference_min'] for b in bands),
+                                        max(b['reference_max'] for b in bands))
+
+
+def test_unclosed_bag_asks_for_reindex_then_analyses(tmp_path, capsys):
+    write_rosbags(tmp_path / 'bag', StoragePlugin.SQLITE3)
+    (tmp_path / 'bag' / 'metadata.yaml').unlink()
+    assert analyze.main([str(tmp_path / 'bag')]) == 2
+    err = one_line_error(capsys)
+    assert 'no metadata.yaml' in err and f'run `reindex {tmp_path / "bag"}`' in err
+    assert sorted(p.name for p in (tmp_path / 'bag').iterdir()) == ['bag.db3']  # untouched
+    from sma_laguerre_control import reindex
+    assert reindex.main([str(tmp_path / 'bag')]) == 0
+    bag = analysis.read_bag(tmp_path / 'bag')
+    rows = analysis.steps(bag.time, bag.reference, bag.output)
+    assert [r.as_dict() for r in rows] == [r.as_dict() for r in expected()]
+
+
+def test_bags_without_criteria_give_one_line_and_exit_code_2(tmp_path, capsys):
+    Float64 = TYPESTORE.types['std_msgs/msg/Float64']
+    String = TYPESTORE.types['std_msgs/msg/String']
+    only_measurement = [m for m in messages() if m[0] == '/joint_states']
+    cases = {
+        'no reference': (only_measurement, 'no reference topic /reference: no criteria'),
+        'one sample': (only_measurement[:1] + [('/reference', 'std_msgs/msg/Float64', 0,
+                                                Float64(data=1e-3))],
+                       '1 sample: too few for criteria'),
+        'another package': ([('/chatter', 'std_msgs/msg/String', 5, String(data='hi')),
+                             ('/odom_x', 'std_msgs/msg/Float64', 6, Float64(data=1.0))],
+                            'no measurement topic /joint_states (topics: /chatter, /odom_x)'),
+        'wrong type': ([('/joint_states', 'std_msgs/msg/Float64', 6, Float64(data=1.0))],
+                       '/joint_states is std_msgs/msg/Float64, not sensor_msgs/msg/JointState'),
+        'empty': ([], 'no measurement topic /joint_states (topics: none)'),
+    }
+    for name, (items, message) in cases.items():
+        path = tmp_path / name.replace(' ', '_')
+        write_bag(path, items)
+        assert analyze.main([str(path)]) == 2, name
+        assert message in one_line_error(capsys), name
+    # a bag whose joint_states topic exists with no message
+    with Writer(tmp_path / 'silent', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.add_connection('/joint_states', 'sensor_msgs/msg/JointState', typestore=TYPESTORE)
+    assert analyze.main([str(tmp_path / 'silent')]) == 2
+    assert 'the measurement topic /joint_states is empty' in one_line_error(capsys)
+    # not a bag at all
+    (tmp_path / 'folder').mkdir()
+    assert analyze.main([str(tmp_path / 'folder')]) == 2
+    assert 'not a bag (no metadata.yaml, no .mcap or .db3 file)' in one_line_error(capsys)
+
+
+def test_bad_arguments_and_unwritable_outputs_give_one_line(tmp_path, capsys):
+    write_rosbags(tmp_path / 'bag', StoragePlugin.MCAP)
+    bag = str(tmp_path / 'bag')
+    for argv, message in (
+            ([bag, '--smoothing', 'nan'], "argument --smoothing: 'nan' is not a finite number"),
+            ([bag, '--band', '0'], "argument --band: '0' is not > 0"),
+            ([bag, '--limits', '3', '0'], 'argument --limits: LOW must be below HIGH'),
+            ([bag, '--reference-range', '1'], 'argument --reference-range: expected 2'),
+            ([bag, '--profile', 'fast'], 'argument --profile: invalid choice'),
+            ([], 'the following arguments are required: bag'),
+            ([bag, '--json', str(tmp_path / 'none' / 'c.json')], 'No such file or directory')):
+        assert analyze.main(argv) == 2, argv
+        assert message in one_line_error(capsys), argv

@@ -8,13 +8,38 @@ publisher's offered QoS in the bag's metadata, as ``ros2 bag record`` does. Mess
 stamped with the node's clock on receipt (simulated time with ``use_sim_time``). The bag is
 closed, complete and readable, on SIGINT and SIGTERM. ``storage``: mcap (default) or sqlite3;
 the format is rosbag2 version 9 (Jazzy).
+
+History: each subscription keeps the last ``HISTORY_DEPTH`` (2000) messages, so a recorder
+that falls up to 2000 messages behind on a topic loses nothing: a lockstep plant waits on
+``~/progress`` (below) once the recorder is its ``recorder_window`` samples behind, and a
+window of up to 500 samples still leaves a fourfold margin. Not KEEP_ALL:
+a DDS reader keeps "all" only up to its resource limits and then stops acknowledging, which
+against the publishers' keep-last-10 writers loses messages just the same; a bound keeps the
+memory of a recorder that cannot keep up (realtime mode on an overloaded machine) bounded, and
+what it loses shows in the bag as missing stamps.
+
+Crash safety: every ``FLUSH_PERIOD`` (1 s of wall time) what has been written reaches the
+file: the mcap chunk in progress is closed and the file flushed and fsynced (rosbags keeps a
+chunk in memory until it holds 1 MiB, several seconds at 1 kHz), the sqlite3 transaction is
+committed (rosbags commits only at close). After SIGKILL or a power loss, the bag has no
+metadata.yaml (rosbags writes it at close) and an mcap file has no summary; ``reindex BAG``
+recovers everything up to about the last second.
+
+Progress: ``~/progress`` (std_msgs/Header; reliable, keep last 10, volatile) carries the
+header stamp of the latest measurement (``joint_states`` in the node's namespace, if recorded)
+written to the bag, read from the raw CDR (the encapsulation header, then the stamp's int32 sec
+and uint32 nanosec) without deserialising; published at every 20th measurement written and on
+a 0.1 s wall timer, once there is one. A lockstep plant waits on it, so that the recorder
+never falls far behind (backpressure).
 """
 
 from __future__ import annotations
 
 from datetime import datetime
 import importlib
+import os
 from pathlib import Path
+import struct
 import sys
 from typing import Any
 
@@ -23,6 +48,7 @@ from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+from std_msgs.msg import Header
 
 from .common import (
     ConfigurationError, Diagnostics, main_for, OK, Param, ParameterizedNode, wall_timer, WARN)
@@ -37,6 +63,15 @@ PARAMS = (
     Param('output', '', 'bag directory to create; empty: runs/bag_<date>_<time>', read_only=True),
     Param('storage', 'mcap', 'mcap or sqlite3', choices=('mcap', 'sqlite3'), read_only=True),
 )
+HISTORY_DEPTH = 2000
+"""Messages each subscription keeps while the recorder is behind (see the module docstring)."""
+FLUSH_PERIOD = 1.0
+"""Wall time between two flushes of the bag to its file, s: what a crash can lose."""
+PROGRESS_EVERY = 20
+"""Measurements written between two progress messages (besides the 0.1 s timer)."""
+PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
 
 
 def _time(duration: Any) -> QosTime:
@@ -53,6 +88,43 @@ def offered_qos(profile: QoSProfile) -> Qos:
         lifespan=_time(profile.lifespan), liveliness=QosLiveliness(int(profile.liveliness)),
         liveliness_lease_duration=_time(profile.liveliness_lease_duration),
         avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
+def header_stamp(data: bytes) -> tuple[int, int] | None:
+    """
+    Return (sec, nanosec) of the header stamp that starts a CDR message, or None.
+
+    The 4-byte encapsulation header (0x00 0x01: little endian, 0x00 0x00: big endian), then
+    the message's first field, std_msgs/Header, whose first field is the stamp: int32 sec,
+    uint32 nanosec, aligned already.
+    """
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    return struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+
+
+def flush_storage(writer: Writer) -> None:
+    """
+    Make what has been written to the bag reach its file (and the disk).
+
+    rosbags 0.11.9 has no public flush: its mcap storage keeps the current chunk in memory
+    until it holds 1 MiB, and its sqlite3 storage commits at close only. This is the one place
+    that reaches into rosbags' storage objects (``Writer.storage``; McapWriter's ``chunk``,
+    ``close_chunk()`` and ``bio``; Sqlite3Writer's ``conn``); test_recovery.py fails loudly
+    (AttributeError or a bag that lost its messages) if a rosbags release changes them.
+    """
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+    storage = writer.storage
+    if isinstance(storage, McapWriter):
+        if storage.chunk.msgs:  # a chunk without messages (schemas, channels) waits for one
+            storage.close_chunk()
+        storage.bio.flush()
+        os.fsync(storage.bio.fileno())
+    elif isinstance(storage, Sqlite3Writer):
+        storage.conn.commit()  # synchronous=FULL (sqlite's default): durable when it returns
+    else:
+        raise TypeError(f'cannot flush a {type(storage).__name__} storage')
 
 
 def message_class(type_name: str) -> type:
@@ -77,6 +149,7 @@ class RecorderNode(ParameterizedNode):
         self.path = path
         self._writer = Writer(path, version=9, storage_plugin=plugin)
         self._writer.open()
+        _sync_directory(path)
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._wanted = {self.resolve_topic_name(t): t for t in v['topics']}
         self._optional = OPTIONAL_TOPICS if list(v['topics']) == DEFAULT_TOPICS else frozenset()
@@ -85,6 +158,14 @@ class RecorderNode(ParameterizedNode):
         self.counts: dict[str, int] = {}
         self._unknown: set[str] = set()
         self._closed = False
+        measurement = self.resolve_topic_name('joint_states')
+        self._measurement = measurement if measurement in self._wanted else None
+        self._measurements = 0
+        self._progress = Header()
+        self._progressing = False
+        self._progress_publisher = self.create_publisher(Header, '~/progress', PROGRESS_QOS)
+        wall_timer(self, 0.1, self._publish_progress)
+        wall_timer(self, FLUSH_PERIOD, self._flush)
         # Discovery runs on wall time: with use_sim_time, simulated time only starts once the
         # plant runs, and a lockstep plant may wait for this recorder to subscribe.
         wall_timer(self, 0.1, self._discover)
@@ -117,7 +198,7 @@ class RecorderNode(ParameterizedNode):
             latched = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                           for p in publishers)
             qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=1000,
+                history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
                 reliability=ReliabilityPolicy.RELIABLE if reliable
                 else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
@@ -133,6 +214,27 @@ class RecorderNode(ParameterizedNode):
             return
         self._writer.write(connection, self.get_clock().now().nanoseconds, data)
         self.counts[topic] += 1
+        if topic == self._measurement:
+            stamp = header_stamp(data)
+            if stamp is not None:
+                self._progress.stamp.sec, self._progress.stamp.nanosec = stamp
+                self._progressing = True
+                self._measurements += 1
+                if self._measurements % PROGRESS_EVERY == 0:
+                    self._progress_publisher.publish(self._progress)
+
+    def _publish_progress(self) -> None:
+        if self._progressing and not self._closed:
+            self._progress_publisher.publish(self._progress)
+
+    def _flush(self) -> None:
+        if self._closed:
+            return
+        try:
+            flush_storage(self._writer)
+        except OSError as error:  # a full disk: say so, and keep recording what fits
+            self.get_logger().error(f'cannot flush {self.path}: {error}',
+                                    throttle_duration_sec=10.0)
 
     def close(self) -> None:
         """Close the bag (writes the metadata and the mcap summary); idempotent."""
@@ -152,11 +254,24 @@ class RecorderNode(ParameterizedNode):
         missing = sorted(self._wanted[t] for t in self._wanted if t not in self._connections)
         values = {f'messages {topic}': count for topic, count in self.counts.items()}
         values['bag'] = str(self.path)
+        if self._progressing:
+            values['last measurement stamp s'] = (self._progress.stamp.sec
+                                                  + self._progress.stamp.nanosec * 1e-9)
         if missing:
             values['not seen yet'] = ', '.join(missing)
             if any(topic not in self._optional for topic in missing):
                 return WARN, f'recording; not seen yet: {", ".join(missing)}', values
         return OK, 'recording', values
+
+
+def _sync_directory(path: Path) -> None:
+    """Make a new directory entry (the bag's file) survive a power loss (POSIX)."""
+    if hasattr(os, 'O_DIRECTORY'):
+        descriptor = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            os.fsync(descriptor)
+        finally:
+            os.close(descriptor)
 
 
 def main(args: list[str] | None = None) -> int:
