@@ -27,7 +27,11 @@ Decisions (tested in test_model_rate.py):
   sample the filter advances n times with it; when a gap spans several model ticks the filter
   advances once per elapsed model period with the mean. The Laguerre state thus follows the
   time the inputs were applied for, in the identifier and the controller alike (both see the
-  same stamps). Lockstep and the offline loop never have gaps: their path is unchanged.
+  same stamps). Lockstep and the offline loop never have gaps: their path is unchanged. A
+  gap of more than ``MAX_GAP`` periods, or a stamp older than the previous one, is no missed
+  sample but a jump of the clock (a plant restarted, another publisher, a stamp far in the
+  future): it counts as one period (``time_jumps``), so that no stamp can make the state
+  advance for hours.
 - **The law acts at ticks only and the command is held in between**, as the robustness study
   did; Hp counts model ticks. Acting every sample with the state of the last tick
   (``LoopSettings.hold_command`` off) was measured against it: more chatter (docs/results.md,
@@ -42,6 +46,8 @@ from .laguerre import FloatArray, LaguerreFilter
 from .model_input import ModelInput
 
 NANOSECONDS = 1_000_000_000
+MAX_GAP = 1000
+"""Gaps of more sample periods than this are jumps of the clock, not missed samples."""
 
 
 def period_ns(seconds: float, what: str = 'period') -> int:
@@ -112,6 +118,8 @@ class ModelState:
         self._previous: int | None = None
         self.missed = 0
         """Sample periods missed (gaps in the stamps), since creation."""
+        self.time_jumps = 0
+        """Stamps that went back, or forward by more than MAX_GAP periods, since creation."""
         self._period = (period_ns(sample_period) if self._every
                         else period_ns(model_period or 0.0, 'model period'))
         self._average_output = bool(average_output)
@@ -139,8 +147,10 @@ class ModelState:
         """Add the input applied over the sample ending at stamp_ns; True at a model tick."""
         previous = self._previous
         self._previous = stamp_ns
-        if previous is not None and stamp_ns - previous > self._gap_limit:
-            return self._observe_gap(stamp_ns, previous, applied, measurement)
+        if previous is not None and not 0 < stamp_ns - previous <= self._gap_limit:
+            if self._gap_limit < stamp_ns - previous <= MAX_GAP * self._sample:
+                return self._observe_gap(stamp_ns, previous, applied, measurement)
+            self.time_jumps += 1
         model = self.model_input.to_model(applied)
         self._sum += model
         self._output_sum += measurement

@@ -117,3 +117,11 @@ def test_gaps_between_ticks_leave_the_next_periods_means_right():
         if state.observe(k * 1_000_000, 2.0, 2.0) and k >= 20:
             assert state.mean == 2.0 and state.output == 2.0, k
     assert state.missed == 3
+
+
+def test_a_stamp_far_ahead_or_back_is_a_clock_jump_not_hours_of_missed_samples():
+    state = ModelState(LaguerreFilter(0.9, 3), 'voltage', 1e-3)
+    state.observe(0, 1.0)
+    state.observe(10**18, 1.0)  # a rogue stamp, 31 years ahead: one period, not 10^15
+    state.observe(1_000_000, 1.0)  # and back
+    assert state.time_jumps == 2 and state.missed == 0

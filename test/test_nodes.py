@@ -293,6 +293,52 @@ def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
     assert measured.max() > 1e-3 and measured[-1] < measured.max() - 0.5e-3  # heated, cooled
 
 
+def test_one_glitched_measurement_from_another_publisher_changes_nothing(tmp_path):
+    """
+    A second publisher on joint_states sends position = 10 m once (a glitch, a bad cable).
+
+    Before, the loop went to 3 V for good: 20 s later the wire sat at its full stroke
+    (4.27 mm) for a 2 mm reference. Now the guard holds the command for that sample.
+    """
+    domain = 123
+    positions, commands, statuses = [], [], []
+    with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        for name in ('identifier', 'controller', 'plant'):
+            graph.start(name)
+        node.create_subscription(
+            JointState, 'joint_states',
+            lambda m: positions.append(m.position[0]) if m.name == ['wire'] else None, 1000)
+        node.create_subscription(Float64, 'voltage_command', lambda m: commands.append(m.data),
+                                 1000)
+        node.create_subscription(
+            DiagnosticArray, '/diagnostics',
+            lambda m: statuses.extend(s for s in m.status if s.name == 'controller'), 10)
+        reference = node.create_publisher(Float64, 'reference', 10)
+        glitch = node.create_publisher(JointState, 'joint_states', 10)
+        end = time.monotonic() + 12.0
+        while time.monotonic() < end:
+            reference.publish(Float64(data=0.002))
+            spin(0.1)
+        message = JointState(name=['glitch'], position=[10.0], velocity=[0.0], effort=[0.0])
+        message.header.stamp = node.get_clock().now().to_msg()
+        glitch.publish(message)
+        before = len(positions)
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end:
+            reference.publish(Float64(data=0.002))
+            spin(0.1)
+        codes = graph.stop()
+        assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
+    after = np.array(positions[before:])
+    assert after.size > 1000
+    print(f'after the glitch: {np.mean(after[-1000:]) * 1e3:.4f} mm for a 2 mm reference')
+    assert np.mean(after[-1000:]) == pytest.approx(0.002, rel=0.03)
+    assert np.all(np.array(commands) <= 3.0) and not np.all(np.array(commands[-1000:]) == 3.0)
+    bad = [int(kv.value) for s in statuses for kv in s.values if kv.key == 'bad samples']
+    assert bad and bad[-1] >= 1
+
+
 def test_the_paper_profile_graph_is_the_offline_paper_loop(tmp_path):
     """config/paper.yaml after the rig's file gives the article's settings, to the bit."""
     from sma_laguerre_control.loop import profile

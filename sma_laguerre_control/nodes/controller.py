@@ -56,6 +56,7 @@ from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, loop_settings, MODEL, profile_defaults)
 from ..control import DEFAULT_PHI_MIN, LawStatus
 from ..loop import AT_TICK, initial_weights, LATEST, make_front, make_law, SAFE
+from ..model_rate import MAX_GAP
 from ..sample_guard import FAULT, GOOD
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + (
@@ -254,15 +255,14 @@ class ControllerNode(ParameterizedNode):
         if self._pending is not None and self._pending[0] == stamp:
             return  # still waiting for its weights
         if stamp < self._previous_stamp:  # another publisher, or a plant restarted
-            self.out_of_order += 1
+            self.out_of_order += 1  # judged by the guard as any sample (model_rate: a jump)
             self.get_logger().warning(
                 f'sample t = {stamp:.6f} s is older than the last one ({self._previous_stamp:.6f}'
-                ' s): ignored', throttle_duration_sec=1.0)
-            return
+                ' s)', throttle_duration_sec=1.0)
         if self._pending is not None:
             self.stale_weights += 1  # a newer sample came first: answer the old one now
             self._compute()
-        if stamp - self._previous_stamp > 1.5 * self._dt:
+        if 1.5 * self._dt < stamp - self._previous_stamp <= MAX_GAP * self._dt:
             self.missed += int(round((stamp - self._previous_stamp) / self._dt)) - 1
         if self.lockstep and self._previous_stamp != self._previous_stamp:  # the first sample
             # A reference_generator in the graph: wait for its stamped reference from sample 0.

@@ -107,8 +107,7 @@ class IdentifierNode(ParameterizedNode):
             self._publisher.publish(self._message)  # a repeated sample: the same answer
             return
         if self._last_stamp is not None and stamp_ns < self._last_stamp:
-            self.out_of_order += 1  # another publisher, or a plant restarted: ignored
-            return
+            self.out_of_order += 1  # another publisher, or a plant restarted: see model_rate
         self._last_stamp = stamp_ns
         self.samples += 1
         model = self.model
