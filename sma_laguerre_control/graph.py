@@ -152,7 +152,12 @@ class Graph:
 
     def stop(self, labels: Sequence[str] | None = None, sig: int = signal.SIGINT,
              timeout: float = 20.0) -> dict[str, int]:
-        """Signal processes (all by default), wait for them, kill any that hang; exit codes."""
+        """
+        Signal processes (all by default), wait for them, kill any that hang; exit codes.
+
+        One that hangs gets SIGUSR1 first: the nodes then write every thread's Python stack
+        to their log (faulthandler), so that the hang can be told from the log.
+        """
         chosen = list(labels or self.processes)
         for label in chosen:
             if self.processes[label].poll() is None:
@@ -164,6 +169,8 @@ class Graph:
             try:
                 codes[label] = process.wait(timeout=max(deadline - time.monotonic(), 0.1))
             except subprocess.TimeoutExpired:
+                process.send_signal(signal.SIGUSR1)  # the nodes print their stacks to the log
+                time.sleep(0.5)
                 process.kill()
                 codes[label] = process.wait()
         return codes

@@ -329,6 +329,7 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
         print(usage(node_class, getattr(node_class, 'PARAMS', ())))
         return 0
     faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

@@ -367,7 +367,7 @@ class ControllerNode(ParameterizedNode):
         self._waiting_gone = gone
         log = self.get_logger().error if gone else self.get_logger().warning
         log(f'lockstep paused at t = {stamp:.3f} s: waiting for the {waiting}; the sample '
-            'goes on with its own data only')
+            'goes on with its own data only', throttle_duration_sec=1.0)
 
     # Diagnostics --------------------------------------------------------------------------
     def _report(self):

@@ -289,7 +289,7 @@ class PlantNode(ParameterizedNode):
             if not said:
                 self.get_logger().warning(
                     f'lockstep: no command yet for the sample at t = {t:.3f} s; waiting (the '
-                    'sample is re-published)')
+                    'sample is re-published)', throttle_duration_sec=1.0)
             return True
         self.recorder_waits += 1
         if self.count_publishers('recorder/progress') == 0:
@@ -300,7 +300,7 @@ class PlantNode(ParameterizedNode):
         elif not said:
             self.get_logger().warning(
                 f'lockstep: waiting for the recorder (it has written up to '
-                f'{self._recorded_ns * 1e-9:.3f} s of {t:.3f} s)')
+                f'{self._recorded_ns * 1e-9:.3f} s of {t:.3f} s)', throttle_duration_sec=1.0)
         return True
 
     def _republish(self) -> None:

@@ -14,7 +14,7 @@ that falls up to 2000 messages behind on a topic loses nothing: a lockstep plant
 ``~/progress`` (below) once the recorder is its ``recorder_window`` samples behind, and a
 window of up to 500 samples still leaves a fourfold margin. Not KEEP_ALL:
 a DDS reader keeps "all" only up to its resource limits and then stops acknowledging, which
-against the publishers' keep-last-10 writers loses messages just the same; a bound keeps the
+against the publishers' keep-last writers loses messages just the same; a bound keeps the
 memory of a recorder that cannot keep up (realtime mode on an overloaded machine) bounded, and
 what it loses shows in the bag as missing stamps.
 
