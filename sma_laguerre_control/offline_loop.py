@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from . import analysis
+from . import analysis, cli
 from .control import LawStatus, SATURATED, status_share
 from .loop import (
     ALGORITHMS, ClosedLoop, laguerre_pole, LoopResult, LoopSettings, profile, PROFILES)
@@ -29,29 +29,29 @@ DEFAULT_STEPS_MM = (2.0, 1.0, 2.5, 0.5)
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     """Parse the command line."""
-    parser = argparse.ArgumentParser(prog='offline_loop', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='offline_loop', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     defaults = LoopSettings()
-    parser.add_argument('--steps', type=float, nargs='+', default=list(DEFAULT_STEPS_MM),
+    parser.add_argument('--steps', type=cli.finite, nargs='+', default=list(DEFAULT_STEPS_MM),
                         metavar='MM', help='reference levels, mm (default: %(default)s)')
-    parser.add_argument('--step-duration', type=float, default=10.0, metavar='S',
+    parser.add_argument('--step-duration', type=cli.positive, default=10.0, metavar='S',
                         help='duration of each step, s (default: %(default)s)')
     parser.add_argument('--profile', choices=tuple(PROFILES), default='robust',
                         help='controller profile; robust is tuned to the test plant by the '
                              'rules of tune (default: %(default)s)')
     parser.add_argument('--order', type=int, default=defaults.order, help='N')
-    parser.add_argument('--pole', type=float, default=None,
+    parser.add_argument('--pole', type=cli.finite, default=None,
                         help='Laguerre pole a (default: from the profile)')
     parser.add_argument('--horizon', type=int, default=defaults.horizon,
                         help='Hp, model periods')
-    parser.add_argument('--control-weight', type=float, default=defaults.control_weight,
+    parser.add_argument('--control-weight', type=cli.finite, default=defaults.control_weight,
                         help='r of eq. 21')
     parser.add_argument('--algorithm', choices=ALGORITHMS, default=defaults.algorithm)
-    parser.add_argument('--forgetting', type=float, default=None,
+    parser.add_argument('--forgetting', type=cli.finite, default=None,
                         help='lambda (default 0.5 for directional, 0.99 for exponential)')
     parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
                         default=defaults.model_input)
-    parser.add_argument('--noise', type=float, default=0.0, metavar='M',
+    parser.add_argument('--noise', type=cli.non_negative, default=0.0, metavar='M',
                         help='sensor noise standard deviation, m (default: none)')
     parser.add_argument('--seed', type=int, default=0, help='noise seed')
     return parser.parse_args(argv)
@@ -72,8 +72,11 @@ def report(result: LoopResult) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the offline closed loop and print its result."""
-    args = parse_args(argv)
+    """Run the offline closed loop and print its result; 2 (one line on stderr) for bad input."""
+    try:
+        args = parse_args(argv)
+    except cli.UsageError as error:
+        return cli.fail('offline_loop', error)
     forgetting = args.forgetting
     if forgetting is None:
         forgetting = 0.5 if args.algorithm == 'directional' else 0.99
@@ -94,8 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         loop = ClosedLoop(settings)
         plant = FirstOrderPlant(noise_std=args.noise, seed=args.seed)
     except ValueError as error:
-        print(f'offline_loop: {error}', file=sys.stderr)
-        return 2
+        return cli.fail('offline_loop', error)
     step_samples = int(round(args.step_duration / loop.dt))
     reference = np.repeat(np.asarray(args.steps) * 1e-3, step_samples)
     start = time.perf_counter()

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
-from sma_laguerre_control import analyze, characterize, demo, reindex, sweep, tune
+from sma_laguerre_control import (
+    analyze, characterize, demo, offline_loop, reindex, sweep, tune)
 from sma_laguerre_control.cli import load_rig
 from sma_laguerre_control.plant.scenario import ScenarioError
 
@@ -144,6 +145,9 @@ def test_damaged_rig_files(tmp_path, capsys, monkeypatch):
     (reindex, ['/proc/none'], '/proc/none: no such bag'),
     (reindex, [str(RIG)], 'not a bag directory'),
     (reindex, [str(RIG.parent)], 'no .mcap or .db3 file to recover'),
+    (offline_loop, ['--noise', 'nan'], "argument --noise: 'nan' is not a finite number"),
+    (offline_loop, ['--step-duration', '-1'], "argument --step-duration: '-1' is not > 0"),
+    (offline_loop, ['--horizon', '0'], 'prediction horizon must be an integer >= 1'),
 ])
 def test_bad_arguments(capsys, command, argv, message):
     assert command.main(argv) == 2
