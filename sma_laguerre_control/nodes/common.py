@@ -25,6 +25,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, replace
 import faulthandler
 import math
+import os
 import signal
 import sys
 import threading
@@ -314,6 +315,10 @@ def usage(node_class: type[Node], params: Sequence[Param]) -> str:
     return '\n'.join(lines)
 
 
+TEARDOWN_LIMIT = 5.0
+"""Wall time the node's teardown (destroy_node, shutdown) may take before the process exits."""
+
+
 def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     """
     Run a node until SIGINT or SIGTERM; return the process exit code.
@@ -323,6 +328,12 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     the main thread. rclpy's own handlers are not installed: they shut the context down from a
     thread of their own while the main thread may be taking a message, and a recorder stopped
     that way in the middle of a run died of SIGSEGV (once in CI, exit code -11).
+
+    The teardown may take ``TEARDOWN_LIMIT`` s. On a loaded machine rclpy's
+    ``destroy_node`` was seen to hang in the middleware for good (twice, in
+    ``Node.destroy_node``: the stacks that Graph.stop's SIGUSR1 wrote to the log), after the
+    node had done its work and the recorder had closed its bag. Then the process says so on
+    stderr, writes every thread's stack, and exits with its code anyway.
     """
     argv = sys.argv[1:] if args is None else list(args)
     if argv and argv[0] in ('-h', '--help'):
@@ -334,7 +345,7 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _request_stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
-    code = 0
+    code = 1  # until the node has run and stopped as it should (an exception keeps it)
     try:
         node = node_class()
         runner = getattr(node, 'run', None)
@@ -342,16 +353,34 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
             runner()
         else:
             spin(node)
+        code = 0
     except ExternalShutdownException:
-        pass
+        code = 0
     except ConfigurationError as error:
         print(f'{node_class.__name__}: {error}', file=sys.stderr)
         code = 2
     finally:
+        _teardown(node, code)
+    return code
+
+
+def _teardown(node: Node | None, code: int) -> None:
+    """Destroy the node and shut ROS down; exit with ``code`` if that hangs."""
+    def give_up() -> None:
+        print(f'teardown still running after {TEARDOWN_LIMIT:g} s (rclpy/middleware); '
+              f'exiting with code {code}', file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(all_threads=True)
+        os._exit(code)
+
+    watchdog = threading.Timer(TEARDOWN_LIMIT, give_up)
+    watchdog.daemon = True
+    watchdog.start()
+    try:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return code
+    finally:
+        watchdog.cancel()
 
 
 def wall_timer(node: Node, period: float, callback: Callable[[], None]) -> Any:
