@@ -302,6 +302,24 @@ class SampleFront:
         return AT_TICK if tick else self._between
 
 
+def act(action: int, law: PredictiveLaw, reference: float, model: ModelState,
+        measurement: float, weights: FloatArray, held: float) -> float:
+    """
+    Return the command of a sample, given what ``SampleFront.observe`` said the law does.
+
+    AT_TICK: the law on the tick's model output; LATEST: on the latest measurement; SAFE: the
+    safe command; HOLD: ``held``, the command in force. The offline loop and the controller
+    node both call this.
+    """
+    if action == AT_TICK:
+        return law.compute(reference, model.output, model.state, weights)
+    if action == LATEST:
+        return law.compute(reference, measurement, model.state, weights)
+    if action == SAFE:
+        return law.safe_output
+    return held
+
+
 def make_front(settings: LoopSettings, dt: float,
                guard: GuardSettings | None = None) -> SampleFront:
     """Return the guard and the model state of ``settings`` (the nodes' and the loop's)."""
@@ -389,14 +407,8 @@ class ClosedLoop:
         if self.front.identify and self.settings.identify:
             if self.identifier.update_or_reset(model.state, model.output):
                 self.identifier_resets += 1  # P overflowed, or the model predicts nothing
-        if action == AT_TICK:
-            self.command = self.law.compute(reference, model.output, model.state,
-                                            self.identifier.weights)
-        elif action == LATEST:
-            self.command = self.law.compute(reference, measurement, model.state,
-                                            self.identifier.weights)
-        elif action == SAFE:
-            self.command = self.law.safe_output
+        self.command = act(action, self.law, reference, model, measurement,
+                           self.identifier.weights, self.command)
         return self.command
 
     def run(self, plant: Plant, reference: ArrayLike) -> LoopResult:

@@ -17,40 +17,13 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from ros_probe import probe
 from sensor_msgs.msg import JointState
 from sma_laguerre_control import analysis, analyze
 from sma_laguerre_control.graph import executable, Graph, isolated_environment
 from std_msgs.msg import Float64
 
 assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'  # conftest.py sets it
-
-
-@contextmanager
-def probe(domain_id):
-    """Yield (node, spin) on the domain: a node of this test process, outside the package."""
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    node = rclpy.create_node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-
-    def spin(seconds, until=None):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return False
-
-    try:
-        yield node, spin
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def diagnostic_statuses(bag, node_name):
@@ -508,11 +481,7 @@ def test_per_node_overrides_win_over_the_config_file(tmp_path):
         graph.start('recorder', {'output': str(bag), 'storage': 'sqlite3'})
         graph.start('controller', {'measurement_timeout': 0.25})  # the file says 0.5
         assert spin(20.0, lambda: node.count_publishers('/diagnostics') >= 2)
-        timeout = node.create_client(GetParameters, '/controller/get_parameters')
-        assert timeout.wait_for_service(timeout_sec=10.0)
-        future = timeout.call_async(GetParameters.Request(names=['measurement_timeout']))
-        assert spin(10.0, future.done)
-        assert future.result().values[0].double_value == 0.25
+        assert get_parameters(node, spin, 'controller', ['measurement_timeout']) == [0.25]
         spin(1.0)
         codes = graph.stop()
         assert codes == dict.fromkeys(codes, 0), graph.failures(codes)

@@ -6,18 +6,14 @@ crash could, and check that ``reindex`` recovers exactly what reached the file; 
 run the recorder as a process of its own and kill it.
 """
 
-from contextlib import contextmanager
 import random
 import shutil
 import signal
-import time
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from ros_probe import probe
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
@@ -282,31 +278,6 @@ def test_sqlite3_uncommitted_transaction_is_rolled_back_in_a_copy(tmp_path):
 
 
 # Over ROS ------------------------------------------------------------------------------------
-@contextmanager
-def probe(domain_id):
-    """Yield (node, spin) on the domain: a node of this test process."""
-    context = Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    node = rclpy.create_node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-
-    def spin(seconds, until=None):
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.02)
-            if until is not None and until():
-                return True
-        return False
-
-    try:
-        yield node, spin
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
-
-
 def nanoseconds(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 

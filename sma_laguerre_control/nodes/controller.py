@@ -55,8 +55,7 @@ from .common import (
 from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, loop_settings, MODEL, profile_defaults)
 from ..control import DEFAULT_PHI_MIN, LawStatus
-from ..loop import AT_TICK, initial_weights, LATEST, make_front, make_law, SAFE
-from ..model_rate import MAX_GAP
+from ..loop import act, initial_weights, make_front, make_law
 from ..sample_guard import FAULT, GOOD
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + (
@@ -162,7 +161,6 @@ class ControllerNode(ParameterizedNode):
         self.out_of_order = 0
         self._bad_reported = 0
         self.samples = 0
-        self.missed = 0
         self.stale_weights = 0
         self.stale_references = 0
         self.refused_references = 0
@@ -262,8 +260,6 @@ class ControllerNode(ParameterizedNode):
         if self._pending is not None:
             self.stale_weights += 1  # a newer sample came first: answer the old one now
             self._compute()
-        if 1.5 * self._dt < stamp - self._previous_stamp <= MAX_GAP * self._dt:
-            self.missed += int(round((stamp - self._previous_stamp) / self._dt)) - 1
         if self.lockstep and self._previous_stamp != self._previous_stamp:  # the first sample
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
             self._timed = self._timed or self.count_publishers('reference_stamped') > 0
@@ -282,17 +278,10 @@ class ControllerNode(ParameterizedNode):
         self._pending = None
         if self._timed:
             self._take_reference(stamp)
-        model = self.model
-        if action == AT_TICK:
-            self._command.data = self.law.compute(self.reference, model.output, model.state,
-                                                  self.weights)
-        elif action == LATEST:
-            self._command.data = self.law.compute(self.reference, measurement, model.state,
-                                                  self.weights)
-        elif action == SAFE:
-            self._command.data = self.law.safe_output
-        # else HOLD: between model ticks, or a bad sample
-        self._publisher.publish(self._command)
+        command = self._command
+        command.data = act(action, self.law, self.reference, self.model, measurement,
+                           self.weights, command.data)
+        self._publisher.publish(command)
         self._answered = stamp
         self.samples += 1
         status = int(self.law.status)
@@ -377,7 +366,7 @@ class ControllerNode(ParameterizedNode):
         values = {
             'phi': self.law.phi, 'sign condition (45) violated share': violated,
             'saturated share': saturated, 'guard share': guarded, 'invalid share': invalid,
-            'missed samples': self.missed, 'stale weights': self.stale_weights,
+            'missed samples': self.model.missed, 'stale weights': self.stale_weights,
             'stale references': self.stale_references,
             'latency mean s': latency_mean, 'latency max s': self._latency_max,
             'reference m': self.reference, 'command V': self._command.data,

@@ -96,7 +96,8 @@ class PlantNode(ParameterizedNode):
             setattr(self.rig, name, self.values[name])
             self.on_change[name] = lambda value, name=name: setattr(self.rig, name, value)
         self.on_change['lockstep_timeout'] = lambda value: None
-        self.on_change['command_timeout'] = lambda value: None
+        self._command_timeout = self.values['command_timeout']  # read per sample: kept here
+        self.on_change['command_timeout'] = lambda value: setattr(self, '_command_timeout', value)
         self.sensor = rig.make_sensor(v['seed'])
         self.limit = rig.supply_limit
         self.dt = 1.0 / v['sample_rate']
@@ -226,12 +227,12 @@ class PlantNode(ParameterizedNode):
         if due > 1:
             self.late += 1
             self.missed += due - 1
-        if self._commanded and now - self._command_at > self.values['command_timeout']:
+        if self._commanded and now - self._command_at > self._command_timeout:
             if not self._command_lapsed:
                 self._command_lapsed = True
                 self.command_timeouts += 1
                 self.get_logger().error(
-                    f'no command for {self.values["command_timeout"]:g} s: applying 0 V')
+                    f'no command for {self._command_timeout:g} s: applying 0 V')
             self._command[0] = self._command[1] = 0.0
         for _ in range(due - 1):
             self._step_rig()
