@@ -15,7 +15,7 @@ RIG ?= single_wire
 PROFILE ?= robust
 
 demo: $(STAMP)
-	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.demo --rig $(RIG) --profile $(PROFILE)
+	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.cli.demo --rig $(RIG) --profile $(PROFILE)
 
 test: $(STAMP)
 	$(ROS_ENV) $(BIN)/python -m pytest

@@ -7,22 +7,27 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'sma_laguerre_control'
 
-# Console scripts: one place. `ros2 run sma_laguerre_control NAME` finds them under
-# lib/sma_laguerre_control after `colcon build` (see setup.cfg); `pip install` puts them on PATH.
-CONSOLE_SCRIPTS = [
-    'plant = sma_laguerre_control.nodes.plant:main',
-    'identifier = sma_laguerre_control.nodes.identifier:main',
-    'controller = sma_laguerre_control.nodes.controller:main',
-    'antagonistic_split = sma_laguerre_control.nodes.antagonistic_split:main',
-    'reference_generator = sma_laguerre_control.nodes.reference_generator:main',
-    'recorder = sma_laguerre_control.nodes.recorder:main',
-    'analyze = sma_laguerre_control.analyze:main',
-    'reindex = sma_laguerre_control.reindex:main',
-    'characterize = sma_laguerre_control.characterize:main',
-    'offline_loop = sma_laguerre_control.offline_loop:main',
-    'sweep = sma_laguerre_control.sweep:main',
-    'tune = sma_laguerre_control.tune:main',
-]
+# Executables: one place. Each is a console script named sma-<name> (sma-controller, sma-analyze:
+# on a user's PATH after `pip install`, they cannot collide with other tools) and, for
+# `ros2 run sma_laguerre_control <name>`, a short script scripts/<name> installed beside the
+# console scripts under lib/sma_laguerre_control (see setup.cfg; test_packaging checks both).
+EXECUTABLES = {
+    'plant': 'sma_laguerre_control.nodes.plant:main',
+    'identifier': 'sma_laguerre_control.nodes.identifier:main',
+    'controller': 'sma_laguerre_control.nodes.controller:main',
+    'antagonistic_split': 'sma_laguerre_control.nodes.antagonistic_split:main',
+    'reference_generator': 'sma_laguerre_control.nodes.reference_generator:main',
+    'recorder': 'sma_laguerre_control.nodes.recorder:main',
+    'demo': 'sma_laguerre_control.cli.demo:main',
+    'analyze': 'sma_laguerre_control.cli.analyze:main',
+    'reindex': 'sma_laguerre_control.cli.reindex:main',
+    'characterize': 'sma_laguerre_control.cli.characterize:main',
+    'offline_loop': 'sma_laguerre_control.cli.offline_loop:main',
+    'sweep': 'sma_laguerre_control.cli.sweep:main',
+    'tune': 'sma_laguerre_control.cli.tune:main',
+}
+CONSOLE_SCRIPTS = [f"sma-{name.replace('_', '-')} = {target}"
+                   for name, target in EXECUTABLES.items()]
 
 
 def tree(source: str) -> list[tuple[str, list[str]]]:
@@ -45,6 +50,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml'))),
         ('share/' + PACKAGE + '/launch', sorted(glob('launch/*.launch.py'))),
+        ('lib/' + PACKAGE, [os.path.join('scripts', name) for name in EXECUTABLES]),
         *tree('sim'),
     ],
     install_requires=['setuptools', 'numpy'],

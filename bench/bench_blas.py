@@ -12,8 +12,8 @@ import sys
 
 SCRIPT = """
 import sys
-from sma_laguerre_control import experiments as ex
-from sma_laguerre_control.sweep import RIG_B_SHAPE
+from sma_laguerre_control.experiments import runs as ex
+from sma_laguerre_control.cli.sweep import RIG_B_SHAPE
 runs = [('A N=5 Hp=3', {}), ('A N=5 Hp=30', {'horizon': 30}),
         ('B N=2 Hp=3', {'rig': 'antagonistic', 'order': 2, **RIG_B_SHAPE})]
 for prof in ('paper', 'robust'):

@@ -10,11 +10,11 @@ import timeit
 
 import numpy as np
 
-from sma_laguerre_control.control import PredictiveLaw
-from sma_laguerre_control.identification import (
+from sma_laguerre_control.core.control import PredictiveLaw
+from sma_laguerre_control.core.identification import (
     DirectionalForgettingRLS, ExponentialForgettingRLS)
-from sma_laguerre_control.laguerre import LaguerreFilter
-from sma_laguerre_control.loop import ClosedLoop, LoopSettings, profile
+from sma_laguerre_control.core.laguerre import LaguerreFilter
+from sma_laguerre_control.core.loop import ClosedLoop, LoopSettings, profile
 from sma_laguerre_control.plant import FirstOrderPlant
 
 CALLS = 20_000

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 from sma_laguerre_control import analysis
-from sma_laguerre_control.graph import Graph
+from sma_laguerre_control.nodes.graph import Graph
 
 NODES = ('recorder', 'identifier', 'controller', 'reference_generator')
 

@@ -13,6 +13,7 @@ import timeit
 import numpy as np
 
 from sma_laguerre_control.plant import AntagonisticPair, SingleWire
+from sma_laguerre_control.scenario import load_rig
 
 STEPS = 20_000
 REPEATS = 5
@@ -26,12 +27,12 @@ def main() -> None:
     results = {}
 
     def rig_a():
-        rig = SingleWire()
+        rig = SingleWire(load_rig('single_wire'))
         for v in chatter:
             rig.step(v, 1e-3)
 
     def rig_b():
-        rig = AntagonisticPair()
+        rig = AntagonisticPair(load_rig('antagonistic'))
         for u in signed:
             rig.step(-u if u < 0.0 else 0.0, u if u > 0.0 else 0.0, 1e-3)
 

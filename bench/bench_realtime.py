@@ -20,7 +20,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sma_laguerre_control import analysis
-from sma_laguerre_control.graph import Graph
+from sma_laguerre_control.nodes.graph import Graph
 
 
 def main() -> None:
@@ -83,7 +83,7 @@ def main() -> None:
 
 def compare(bag: Path, seconds: float, profile: str) -> None:
     """Print the realtime bag's criteria beside the offline loop's."""
-    from sma_laguerre_control import experiments as ex
+    from sma_laguerre_control.experiments import runs as ex
     signals = analysis.read_bag(bag)
     start = signals.time[0]
     realtime = analysis.means(analysis.steps(signals.time - start, signals.reference,

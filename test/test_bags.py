@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
-from sma_laguerre_control import analysis, analyze
+from sma_laguerre_control import analysis
+from sma_laguerre_control.cli import analyze
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 DT = 1e-3
@@ -259,7 +260,7 @@ def test_refused_references_are_ignored_as_the_controller_ignores_them(tmp_path,
 
 def test_the_default_reference_range_is_the_widest_of_the_configs():
     import yaml
-    from sma_laguerre_control.graph import Graph
+    from sma_laguerre_control.nodes.graph import Graph
     bands = [yaml.safe_load(Graph.config(rig).read_text())['controller']['ros__parameters']
              for rig in ('single_wire', 'antagonistic')]
     assert analysis.REFERENCE_RANGE == (min(b['reference_min'] for b in bands),
@@ -271,9 +272,9 @@ def test_unclosed_bag_asks_for_reindex_then_analyses(tmp_path, capsys):
     (tmp_path / 'bag' / 'metadata.yaml').unlink()
     assert analyze.main([str(tmp_path / 'bag')]) == 2
     err = one_line_error(capsys)
-    assert 'no metadata.yaml' in err and f'run `reindex {tmp_path / "bag"}`' in err
+    assert 'no metadata.yaml' in err and f'run `sma-reindex {tmp_path / "bag"}`' in err
     assert sorted(p.name for p in (tmp_path / 'bag').iterdir()) == ['bag.db3']  # untouched
-    from sma_laguerre_control import reindex
+    from sma_laguerre_control.cli import reindex
     assert reindex.main([str(tmp_path / 'bag')]) == 0
     bag = analysis.read_bag(tmp_path / 'bag')
     rows = analysis.steps(bag.time, bag.reference, bag.output)

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from test_packaging import console_scripts
+from test_packaging import console_script, executables
 
 ROOT = Path(__file__).resolve().parents[1]
 IGNORE = shutil.ignore_patterns('.venv', '.git', '__pycache__', '*.egg-info', 'build',
@@ -42,15 +42,16 @@ def test_colcon_build(tmp_path, symlink):
     assert (share / 'package.xml').is_file()
     assert sorted(p.name for p in (share / 'config').glob('*.yaml'))
     assert (share / 'sim').is_dir()
-    scripts = console_scripts()
-    assert scripts, 'setup.py declares no console scripts'
-    for name in scripts:
-        assert (prefix / 'lib' / 'sma_laguerre_control' / name).is_file(), (
-            f'{name} is not where ros2 run looks')
+    scripts = executables()
+    assert scripts, 'setup.py declares no executables'
+    for name in scripts:  # both names, where ros2 run looks
+        for script in (name, console_script(name)):
+            assert (prefix / 'lib' / 'sma_laguerre_control' / script).is_file(), (
+                f'{script} is not where ros2 run looks')
     # What a ROS user does: source the workspace, then run. The package must come from the
     # workspace (the venv has its own editable copy, which must not be what runs here).
     probe = ('import os, sma_laguerre_control as m; '
-             'from sma_laguerre_control.plant import load_rig; '
+             'from sma_laguerre_control.scenario import load_rig; '
              'print(os.path.realpath(m.__file__)); '
              "print(os.path.realpath(load_rig('single_wire').path))")
     helps = ' && '.join(f'"{prefix / "lib" / "sma_laguerre_control" / name}" --help > /dev/null'

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sma_laguerre_control.control import horizon_matrices, LawStatus, PredictiveLaw
-from sma_laguerre_control.laguerre import laguerre_matrices
-from sma_laguerre_control.model_input import ModelInput
+from sma_laguerre_control.core.control import horizon_matrices, LawStatus, PredictiveLaw
+from sma_laguerre_control.core.laguerre import laguerre_matrices
+from sma_laguerre_control.core.model_input import ModelInput
 
 A, B = laguerre_matrices(0.9, 5)
 WIDE = {'u_min': -1e9, 'u_max': 1e9}

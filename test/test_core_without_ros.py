@@ -13,7 +13,8 @@ CORE = sorted(
 
 
 def test_core_modules_exist():
-    for name in ('laguerre', 'identification', 'control', 'model_input', 'loop', 'plant'):
+    for name in ('core.laguerre', 'core.identification', 'core.control', 'core.model_input',
+                 'core.loop', 'plant', 'scenario', 'analysis', 'contract'):
         assert f'sma_laguerre_control.{name}' in CORE
 
 
@@ -29,7 +30,7 @@ def test_core_imports_without_rclpy():
         f'for name in {CORE!r}:\n'
         '    importlib.import_module(name)\n'
         "assert not any(m.split('.')[0] == 'rclpy' for m in sys.modules)\n"
-        'from sma_laguerre_control.loop import ClosedLoop\n'
+        'from sma_laguerre_control.core.loop import ClosedLoop\n'
         'from sma_laguerre_control.plant import FirstOrderPlant\n'
         'r = ClosedLoop().run(FirstOrderPlant(), [1e-3] * 100)\n'
         "print('ok', len(r.output))\n")

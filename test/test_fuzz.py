@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
-from sma_laguerre_control import (
+from sma_laguerre_control.cli import (
     analyze, characterize, demo, offline_loop, reindex, sweep, tune)
-from sma_laguerre_control.cli import load_rig
-from sma_laguerre_control.plant.scenario import ScenarioError
+from sma_laguerre_control.cli.common import load_rig
+from sma_laguerre_control.scenario.files import ScenarioError
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 RIG = Path(__file__).resolve().parents[1] / 'sim' / 'rigs' / 'single_wire.yaml'

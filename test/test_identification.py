@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sma_laguerre_control.identification import (
+from sma_laguerre_control.core.identification import (
     DEFAULT_INITIAL_WEIGHT, DirectionalForgettingRLS, ExponentialForgettingRLS)
-from sma_laguerre_control.laguerre import LaguerreFilter
+from sma_laguerre_control.core.laguerre import LaguerreFilter
 
 
 def df_rls_by_the_equations(regressors, outputs, lam, eta, p0, c0):
@@ -322,8 +322,8 @@ def test_leakage_pulls_unexcited_weights_back_to_c0():
 
 
 def test_static_gain_weights_give_that_static_gain_whatever_the_pole():
-    from sma_laguerre_control.identification import static_gain_weights
-    from sma_laguerre_control.laguerre import laguerre_matrices
+    from sma_laguerre_control.core.identification import static_gain_weights
+    from sma_laguerre_control.core.laguerre import laguerre_matrices
     for a in (0.5, 0.9, 0.998):
         for n in (1, 2, 5):
             c = static_gain_weights(1.4e-3, a, n)

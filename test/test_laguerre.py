@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sma_laguerre_control.laguerre import laguerre_matrices, laguerre_transfer, LaguerreFilter
+from sma_laguerre_control.core.laguerre import laguerre_matrices, laguerre_transfer, LaguerreFilter
 
 POLES = [-0.9, -0.5, 0.0, 0.3, 0.7, 0.9, 0.95]
 ORDERS = [1, 2, 3, 5, 8, 10]

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from sma_laguerre_control.graph import RIG_NODES
+from sma_laguerre_control.nodes.graph import RIG_NODES
 
 LAUNCH = Path(__file__).resolve().parents[1] / 'launch'
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sma_laguerre_control.control import LawStatus
-from sma_laguerre_control.loop import ClosedLoop, LoopSettings, profile
+from sma_laguerre_control.core.control import LawStatus
+from sma_laguerre_control.core.loop import ClosedLoop, LoopSettings, profile
 from sma_laguerre_control.plant import FirstOrderPlant
 
 DT = 1e-3
@@ -135,9 +135,9 @@ def test_exponential_forgetting_and_squared_input_are_selectable():
 
 def test_paper_profile_is_the_papers_loop_to_the_bit():
     """profile('paper') runs l_k = A l + B u_(k-1), C_k = update(l_k, y_k), u_k = law(...)."""
-    from sma_laguerre_control.control import PredictiveLaw
-    from sma_laguerre_control.identification import DirectionalForgettingRLS
-    from sma_laguerre_control.laguerre import LaguerreFilter
+    from sma_laguerre_control.core.control import PredictiveLaw
+    from sma_laguerre_control.core.identification import DirectionalForgettingRLS
+    from sma_laguerre_control.core.laguerre import LaguerreFilter
     reference = steps((2e-3, 3.0), (1e-3, 3.0))
     result = ClosedLoop(profile('paper')).run(FirstOrderPlant(noise_std=2e-6, seed=4), reference)
     plant = FirstOrderPlant(noise_std=2e-6, seed=4)
@@ -198,8 +198,8 @@ def test_rig_b_model_drifts_without_the_static_gain_floor_and_the_leak():
     40 times the prior and then has the wrong sign, while the floor on Phi holds Phi; the
     robust profile keeps it between its floor and a few times the prior (docs/results.md).
     """
-    from sma_laguerre_control import experiments as ex
-    from sma_laguerre_control.sweep import RIG_B_SHAPE
+    from sma_laguerre_control.experiments import runs as ex
+    from sma_laguerre_control.cli.sweep import RIG_B_SHAPE
     spec = ex.Spec('drift', 'B N=2', rig='antagonistic', order=2, seed=1, duration=40.0,
                    **RIG_B_SHAPE)
     rig = ex.load_rig('antagonistic')

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sma_laguerre_control.laguerre import LaguerreFilter
-from sma_laguerre_control.model_rate import ModelState, samples_per_tick
+from sma_laguerre_control.core.laguerre import LaguerreFilter
+from sma_laguerre_control.core.model_rate import ModelState, samples_per_tick
 
 MS = 1_000_000  # ns
 

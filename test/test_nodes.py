@@ -19,8 +19,9 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from ros_probe import probe
 from sensor_msgs.msg import JointState
-from sma_laguerre_control import analysis, analyze
-from sma_laguerre_control.graph import executable, Graph, isolated_environment
+from sma_laguerre_control import analysis
+from sma_laguerre_control.cli import analyze
+from sma_laguerre_control.nodes.graph import executable, Graph, isolated_environment
 from std_msgs.msg import Float64
 
 assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'  # conftest.py sets it
@@ -146,8 +147,8 @@ def lockstep_steps(graph, bag, controller=None, plant=None):
 
 def offline_steps(settings):
     """Return the offline closed loop's run of the same staircase on rig A."""
-    from sma_laguerre_control.experiments import make_plant, Spec
-    from sma_laguerre_control.loop import ClosedLoop
+    from sma_laguerre_control.experiments.runs import make_plant, Spec
+    from sma_laguerre_control.core.loop import ClosedLoop
     reference = np.repeat([1e-3, 3e-3, 2e-3], 1000)
     return ClosedLoop(settings, 1e-3).run(make_plant(Spec('graph', 'graph')), reference)
 
@@ -170,7 +171,7 @@ def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path
     stale = diagnostic_values(tmp_path / 'bag0', 'controller', 'stale references')
     assert stale and set(stale) == {'0'}
     # and the graph (robust profile, config/) computes what the offline loop computes
-    from sma_laguerre_control.loop import LoopSettings
+    from sma_laguerre_control.core.loop import LoopSettings
     offline = offline_steps(LoopSettings())
     np.testing.assert_array_equal(first.output[:3000], offline.output)
     np.testing.assert_array_equal(first.applied[1:], offline.command)
@@ -202,7 +203,7 @@ def test_lockstep_under_load_is_the_offline_loop_bit_for_bit(tmp_path):
     references, and the recorder's keep-last history dropped messages (MSSE 13.6 % against
     0.7 %).
     """
-    from sma_laguerre_control.loop import LoopSettings
+    from sma_laguerre_control.core.loop import LoopSettings
     with busy(6), Graph(121, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
         # timeouts far shorter than a loaded machine's delays: they may only say so
         signals = lockstep_steps(graph, tmp_path / 'bag', {'weights_timeout': 0.002},
@@ -224,7 +225,8 @@ def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
     says, driven by the efforts received; 3 V for 4 s, then the "controller" stops: 0 V after
     ``command_timeout``. Before, the wire advanced one period per tick (64 % of real time).
     """
-    from sma_laguerre_control.plant import load_rig, SingleWire
+    from sma_laguerre_control.plant import SingleWire
+    from sma_laguerre_control.scenario.rigs import load_rig
     domain = 122
     samples = []
 
@@ -316,7 +318,7 @@ def test_one_glitched_measurement_from_another_publisher_changes_nothing(tmp_pat
 
 def test_the_paper_profile_graph_is_the_offline_paper_loop(tmp_path):
     """config/paper.yaml after the rig's file gives the article's settings, to the bit."""
-    from sma_laguerre_control.loop import profile
+    from sma_laguerre_control.core.loop import profile
     files = [Graph.config('single_wire'), Graph.config('paper')]
     with Graph(118, files, log_dir=tmp_path / 'logs') as graph:
         signals = lockstep_steps(graph, tmp_path / 'bag')

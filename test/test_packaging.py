@@ -8,14 +8,29 @@ import xml.etree.ElementTree as ElementTree
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def console_scripts():
-    """Return the CONSOLE_SCRIPTS list of setup.py as {name: target}."""
+def executables():
+    """Return the EXECUTABLES of setup.py: {short name for ros2 run: 'module:function'}."""
     tree = ast.parse((ROOT / 'setup.py').read_text())
     for node in tree.body:
-        if isinstance(node, ast.Assign) and node.targets[0].id == 'CONSOLE_SCRIPTS':
-            entries = ast.literal_eval(node.value)
-            return dict(tuple(part.strip() for part in e.split('=')) for e in entries)
-    raise AssertionError('setup.py has no CONSOLE_SCRIPTS list')
+        if isinstance(node, ast.Assign) and node.targets[0].id == 'EXECUTABLES':
+            return ast.literal_eval(node.value)
+    raise AssertionError('setup.py has no EXECUTABLES table')
+
+
+def console_script(name):
+    """Return the console script name of an executable: sma-<name>, dashes for underscores."""
+    return 'sma-' + name.replace('_', '-')
+
+
+def console_scripts():
+    """Return the console scripts setup.py declares, as {name: target}."""
+    namespace = {}
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    wanted = [node for node in tree.body if isinstance(node, ast.Assign)
+              and node.targets[0].id in ('EXECUTABLES', 'CONSOLE_SCRIPTS')]
+    exec(compile(ast.Module(body=wanted, type_ignores=[]), 'setup.py', 'exec'), namespace)
+    return dict(tuple(part.strip() for part in e.split('='))
+                for e in namespace['CONSOLE_SCRIPTS'])
 
 
 def test_package_xml():
@@ -47,6 +62,25 @@ def test_layout():
 
 def test_console_scripts_point_at_main_functions():
     import importlib
-    for name, target in console_scripts().items():
+    for name, target in executables().items():
         module, function = target.split(':')
         assert callable(getattr(importlib.import_module(module), function)), name
+
+
+def test_console_scripts_cannot_collide_on_path():
+    # pip puts console scripts on PATH: each is sma-<name>, and there is one per executable.
+    assert console_scripts() == {console_script(name): target
+                                 for name, target in executables().items()}
+
+
+def test_ros2_run_scripts_call_the_same_functions():
+    # scripts/<name>, installed under lib/sma_laguerre_control, is what `ros2 run` finds.
+    assert sorted(p.name for p in (ROOT / 'scripts').iterdir()) == sorted(executables())
+    for name, target in executables().items():
+        script = ROOT / 'scripts' / name
+        module, function = target.split(':')
+        text = script.read_text()
+        assert text.startswith('#!/usr/bin/env python3\n'), name
+        assert f'from {module} import {function}\n' in text, name
+        assert f'sys.exit({function}())' in text, name
+        assert script.stat().st_mode & 0o111, f'{name} is not executable'

@@ -6,11 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from sma_laguerre_control import characterization as ch
-from sma_laguerre_control.control import LawStatus
-from sma_laguerre_control.loop import ClosedLoop, profile
-from sma_laguerre_control.plant import (
-    AntagonisticPair, load_disturbances, load_rig, MeasuredPlant, Sensor, SingleWire)
+from sma_laguerre_control.core.control import LawStatus
+from sma_laguerre_control.core.loop import ClosedLoop, profile
+from sma_laguerre_control.experiments import characterization as ch
+from sma_laguerre_control.plant import AntagonisticPair, MeasuredPlant, Sensor, SingleWire
+from sma_laguerre_control.scenario.disturbances import load_disturbances
+from sma_laguerre_control.scenario.rigs import load_rig
 
 DT = 1e-3
 
@@ -27,7 +28,7 @@ def test_rig_a_at_3v_draws_about_0_4_a_and_strokes_about_4_2_mm(figures):
 
 
 def test_stroke_saturates():
-    rig = SingleWire()
+    rig = SingleWire(load_rig('single_wire'))
     record = ch.run_single_wire(ch.holds([3.0], 60.0), rig)
     late = record.displacement[-20_000:]
     assert late.max() - late.min() < 0.01 * late.mean()  # flat for the last 20 s
@@ -65,7 +66,7 @@ def test_rig_b_moves_both_ways_and_its_loop_is_pinched_with_a_bias(figures):
 
 
 def test_new_wire_is_ambient_martensitic_at_rest():
-    rig = SingleWire()
+    rig = SingleWire(load_rig('single_wire'))
     assert rig.temperature == rig.ambient_temperature == 25.0
     assert rig.austenite_fraction == 0.0
     assert rig.displacement == 0.0 and rig.current == 0.0
@@ -74,7 +75,7 @@ def test_new_wire_is_ambient_martensitic_at_rest():
 
 
 def test_at_zero_volts_the_wire_relaxes_to_ambient():
-    rig = SingleWire()
+    rig = SingleWire(load_rig('single_wire'))
     ch.run_single_wire(ch.holds([3.0, 0.0], 60.0), rig)
     assert rig.temperature == pytest.approx(25.0, abs=0.01)
     assert rig.austenite_fraction == 0.0
@@ -91,7 +92,7 @@ def test_energy_balance_closes_over_a_cycle():
     Checked at the end of the heating (where the latent heat is about 7 % of the energy in,
     so a wrong sign of it shows) and at the end of the cycle (where it nets to zero).
     """
-    rig = SingleWire()
+    rig = SingleWire(load_rig('single_wire'))
     wire = rig.wire
     p = wire.params
     heat_capacity = p.mass * p.specific_heat
@@ -120,13 +121,13 @@ def test_energy_balance_closes_over_a_cycle():
 
 @pytest.mark.parametrize('voltage', [math.nan, -0.1, 3.01, math.inf])
 def test_bad_voltage_is_refused_and_nothing_is_integrated(voltage):
-    rig = SingleWire()
+    rig = SingleWire(load_rig('single_wire'))
     rig.step(2.0, DT)
     state = (rig.temperature, rig.displacement, rig.time)
     with pytest.raises(ValueError, match=r'voltage must lie in \[0, 3\] V'):
         rig.step(voltage, DT)
     assert (rig.temperature, rig.displacement, rig.time) == state
-    pair = AntagonisticPair()
+    pair = AntagonisticPair(load_rig('antagonistic'))
     with pytest.raises(ValueError, match='voltage_right'):
         pair.step(0.0, voltage, DT)
 
@@ -134,11 +135,11 @@ def test_bad_voltage_is_refused_and_nothing_is_integrated(voltage):
 @pytest.mark.parametrize('dt', [0.0, -1e-3, math.nan, math.inf])
 def test_bad_dt_is_refused(dt):
     with pytest.raises(ValueError, match='dt'):
-        SingleWire().step(1.0, dt)
+        SingleWire(load_rig('single_wire')).step(1.0, dt)
 
 
 def test_pair_api_and_wire_states():
-    pair = AntagonisticPair()
+    pair = AntagonisticPair(load_rig('antagonistic'))
     assert pair.displacement == 0.0
     for _ in range(5000):
         pair.step(0.0, 3.0, DT)
@@ -152,7 +153,7 @@ def test_pair_api_and_wire_states():
 
 def test_disturbance_schedule_applies_breeze_in_its_interval():
     schedule = load_disturbances('air_blow')
-    rig = SingleWire()
+    rig = SingleWire(load_rig('single_wire'))
     event = schedule.events[0]
     speeds = []
     for t in (0.0, event.start - 0.001, event.start, event.end - 0.001, event.end):
@@ -162,7 +163,7 @@ def test_disturbance_schedule_applies_breeze_in_its_interval():
 
 
 def test_airflow_is_an_input_while_running():
-    still, breezy = SingleWire(), SingleWire()
+    still, breezy = SingleWire(load_rig('single_wire')), SingleWire(load_rig('single_wire'))
     for k in range(20_000):
         if k == 10_000:
             breezy.air_speed = 0.15
@@ -233,7 +234,8 @@ def test_robust_profile_recovers_from_one_glitched_measurement():
     (The paper profile's identifier is left with huge weights of the wrong sign and the law
     at 0 V for good; issue 9 is about refusing such samples in the first place.)
     """
-    from sma_laguerre_control import analysis, experiments as ex
+    from sma_laguerre_control import analysis
+    from sma_laguerre_control.experiments import runs as ex
 
     class Glitch:
         def __init__(self, plant, at):

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from test_packaging import console_scripts
+from test_packaging import console_script, executables
 
 README = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
 NODES = ('plant', 'identifier', 'controller', 'antagonistic_split', 'reference_generator',
@@ -13,8 +13,8 @@ NODES = ('plant', 'identifier', 'controller', 'antagonistic_split', 'reference_g
 
 
 def test_every_executable_is_documented():
-    for name in console_scripts():
-        assert f'| `{name}` |' in README, name
+    for name in executables():
+        assert f'| `{name}` | `{console_script(name)}` |' in README, name
 
 
 @pytest.mark.parametrize('node', NODES)

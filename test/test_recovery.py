@@ -18,8 +18,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
-from sma_laguerre_control import analysis, reindex
-from sma_laguerre_control.graph import Graph
+from sma_laguerre_control import analysis
+from sma_laguerre_control.cli import reindex
+from sma_laguerre_control.nodes.graph import Graph
 from sma_laguerre_control.nodes.recorder import flush_storage, header_stamp, HISTORY_DEPTH
 from std_msgs.msg import Header
 

@@ -8,7 +8,8 @@ import sys
 
 import pytest
 
-from sma_laguerre_control import experiments as ex, sweep
+from sma_laguerre_control.cli import sweep
+from sma_laguerre_control.experiments import runs as ex
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,7 +43,7 @@ def test_a_check_run_gives_the_committed_criteria(entry):
 
 
 SCRIPT = """
-from sma_laguerre_control import experiments as ex
+from sma_laguerre_control.experiments import runs as ex
 r = ex.run(ex.Spec('blas', 'A N=5 Hp=3', profile='robust', duration=120.0))
 print(repr((r.means.MO, r.means.MST, r.means.MSSE, r.means.MOS, r.saturated_share)))
 """

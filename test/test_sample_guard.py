@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 from sma_laguerre_control import analysis
-from sma_laguerre_control.experiments import make_plant, Spec
-from sma_laguerre_control.identification import DirectionalForgettingRLS
-from sma_laguerre_control.loop import ClosedLoop, LoopSettings, profile
-from sma_laguerre_control.sample_guard import BAD, FAULT, GOOD, GuardSettings, SampleGuard
+from sma_laguerre_control.core.identification import DirectionalForgettingRLS
+from sma_laguerre_control.core.loop import ClosedLoop, LoopSettings, profile
+from sma_laguerre_control.core.sample_guard import BAD, FAULT, GOOD, GuardSettings, SampleGuard
+from sma_laguerre_control.experiments.runs import make_plant, Spec
 
 
 def test_glitches_are_bad_and_replaced_by_the_last_good_sample():

@@ -3,9 +3,12 @@
 from pathlib import Path
 
 import pytest
-from sma_laguerre_control.plant import (
-    load_disturbances, load_reference, load_rig, ScenarioError)
-from sma_laguerre_control.plant.scenario import SCHEMAS, sim_directory
+from sma_laguerre_control.scenario.disturbances import load_disturbances
+from sma_laguerre_control.scenario.files import ScenarioError
+from sma_laguerre_control.scenario.files import sim_directory
+from sma_laguerre_control.scenario.references import load_reference
+from sma_laguerre_control.scenario.rigs import load_rig
+from sma_laguerre_control.scenario.rigs import SCHEMAS
 import yaml
 
 SIM = Path(__file__).resolve().parents[1] / 'sim'

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from sma_laguerre_control import sweep
-from sma_laguerre_control.experiments import Spec
+from sma_laguerre_control.cli import sweep
+from sma_laguerre_control.experiments.runs import Spec
 
 
 def test_short_sweep_writes_report_and_json(tmp_path, capsys):
@@ -50,7 +50,7 @@ def test_the_robustness_grid_and_the_levers_are_the_issues():
 
 def test_a_rig_file_replaces_the_rig_of_its_kind(tmp_path, capsys):
     import shutil
-    from sma_laguerre_control.plant.scenario import sim_directory
+    from sma_laguerre_control.scenario.files import sim_directory
     mine = tmp_path / 'my_wire.yaml'
     shutil.copy(sim_directory() / 'rigs' / 'single_wire.yaml', mine)
     rigs = sweep._rigs([str(mine)])

@@ -4,8 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sma_laguerre_control import tune
-from sma_laguerre_control.tuning import fit_step, recommend, StepModel, tune_rig
+from sma_laguerre_control.cli import tune
+from sma_laguerre_control.experiments.tuning import fit_step, recommend, StepModel, tune_rig
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,7 +62,7 @@ def test_config_files_hold_what_tune_recommends(rig):
 
 
 def test_rig_a_is_what_the_robust_defaults_are():
-    from sma_laguerre_control.loop import LoopSettings
+    from sma_laguerre_control.core.loop import LoopSettings
     _model, recommendation = tune_rig('single_wire')
     defaults = LoopSettings()
     assert (defaults.pole_time_constant, defaults.model_period, defaults.static_gain) == (

@@ -11,8 +11,12 @@ import sys
 
 from std_msgs.msg import Float64
 
-from .common import Diagnostics, main_for, OK, Param, ParameterizedNode, SAMPLE_QOS, WARN
-from ..control import split_by_sign
+from .diagnostics import Diagnostics, OK, WARN
+from .parameters import Param, ParameterizedNode
+from .process import main_for
+from .qos import SAMPLE_QOS
+from ..contract import COMMAND, VOLTAGE_LEFT, VOLTAGE_RIGHT
+from ..plant.actuator import split_by_sign
 
 PARAMS = (
     Param('voltage_max', 3.0, 'highest voltage sent to either wire, V', 0.0, 48.0),
@@ -30,9 +34,9 @@ class AntagonisticSplitNode(ParameterizedNode):
         self.on_change['voltage_max'] = lambda value: setattr(self, '_limit', value)
         self._left = Float64()
         self._right = Float64()
-        self._left_publisher = self.create_publisher(Float64, 'voltage_left', SAMPLE_QOS)
-        self._right_publisher = self.create_publisher(Float64, 'voltage_right', SAMPLE_QOS)
-        self.create_subscription(Float64, 'voltage_command', self._on_command, SAMPLE_QOS)
+        self._left_publisher = self.create_publisher(Float64, VOLTAGE_LEFT, SAMPLE_QOS)
+        self._right_publisher = self.create_publisher(Float64, VOLTAGE_RIGHT, SAMPLE_QOS)
+        self.create_subscription(Float64, COMMAND, self._on_command, SAMPLE_QOS)
         self.commands = 0
         self.clipped = 0
         Diagnostics(self, self._report)

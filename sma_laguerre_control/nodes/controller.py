@@ -48,15 +48,18 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from .common import (
-    ConfigurationError, Diagnostics, ERROR, main_for, OK, Param, ParameterizedNode,
-    read_weights, REFERENCE_QOS, SAMPLE_QOS, SHARED, stamp_nanoseconds, stamp_seconds,
-    wall_timer, WARN)
+from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .parameters import ConfigurationError, Param, ParameterizedNode, SHARED
+from .process import main_for, wall_timer
+from .qos import REFERENCE_QOS, SAMPLE_QOS
 from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, loop_settings, MODEL, profile_defaults)
-from ..control import DEFAULT_PHI_MIN, LawStatus
-from ..loop import act, initial_weights, make_front, make_law
-from ..sample_guard import FAULT, GOOD
+from ..contract import (
+    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds,
+    unpack_weights, WEIGHTS)
+from ..core.control import DEFAULT_PHI_MIN, LawStatus
+from ..core.loop import act, initial_weights, make_front, make_law
+from ..core.sample_guard import FAULT, GOOD
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + (
     Param('control_weight', 0.0, 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', 0.0, 1e6),
@@ -134,11 +137,10 @@ class ControllerNode(ParameterizedNode):
         self.reference = v['initial_reference']
         self.lockstep = v['time_mode'] == 'lockstep'
         self._command = Float64(data=self.law.safe_output)
-        self._publisher = self.create_publisher(Float64, 'voltage_command', SAMPLE_QOS)
-        self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
-        self.create_subscription(Float64MultiArray, 'laguerre_weights', self._on_weights,
-                                 SAMPLE_QOS)
-        self.create_subscription(Float64, 'reference', self._on_reference, REFERENCE_QOS)
+        self._publisher = self.create_publisher(Float64, COMMAND, SAMPLE_QOS)
+        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
+        self.create_subscription(Float64MultiArray, WEIGHTS, self._on_weights, SAMPLE_QOS)
+        self.create_subscription(Float64, REFERENCE, self._on_reference, REFERENCE_QOS)
         # Stamped references (lockstep): a ring of (sample time, value) not yet in force.
         self._timed = False
         self._timed_latest = -math.inf
@@ -148,7 +150,7 @@ class ControllerNode(ParameterizedNode):
         self._timed_tail = 0  # next slot to read
         self._timed_valid = v['initial_reference']
         if self.lockstep:
-            self.create_subscription(JointState, 'reference_stamped', self._on_stamped_reference,
+            self.create_subscription(JointState, REFERENCE_STAMPED, self._on_stamped_reference,
                                      SAMPLE_QOS)
         self._pending: tuple[float, int, float] | None = None  # (stamp, action, y)
         self._pending_since = 0.0
@@ -232,7 +234,7 @@ class ControllerNode(ParameterizedNode):
         self._timed_tail = tail
 
     def _on_weights(self, message: Float64MultiArray) -> None:
-        stamp, weights = read_weights(message)
+        stamp, weights = unpack_weights(message.layout.data_offset, message.data)
         if len(weights) != self.weights.shape[0]:
             return
         for i, c in enumerate(weights):
@@ -262,7 +264,7 @@ class ControllerNode(ParameterizedNode):
             self._compute()
         if self.lockstep and self._previous_stamp != self._previous_stamp:  # the first sample
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
-            self._timed = self._timed or self.count_publishers('reference_stamped') > 0
+            self._timed = self._timed or self.count_publishers(REFERENCE_STAMPED) > 0
         self._previous_stamp = stamp
         position = message.position[0] if len(message.position) else math.nan
         effort = message.effort[0] if len(message.effort) else math.nan
@@ -334,9 +336,9 @@ class ControllerNode(ParameterizedNode):
         """Lockstep: a sample waits for its weights or reference; say so, keep waiting."""
         missing = []
         if self._weights_stamp != stamp:
-            missing.append(('weights', 'laguerre_weights', 'identifier'))
+            missing.append(('weights', WEIGHTS, 'identifier'))
         if self._timed and not self._timed_latest > stamp - 0.5 * self._dt:
-            missing.append(('stamped reference', 'reference_stamped', 'reference_generator'))
+            missing.append(('stamped reference', REFERENCE_STAMPED, 'reference_generator'))
         parts = []
         gone = False
         for what, topic, node in missing:

@@ -28,16 +28,20 @@ import sys
 
 import numpy as np
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
-from .common import (
-    ConfigurationError, Diagnostics, ERROR, main_for, OK, ParameterizedNode, SAMPLE_QOS,
-    SHARED, stamp_nanoseconds, stamp_seconds, WARN, weights_layout)
+from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .parameters import ConfigurationError, ParameterizedNode, SHARED
+from .process import main_for
+from .qos import SAMPLE_QOS
 from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, IDENTIFIER, loop_settings, MODEL,
     profile_defaults)
-from ..loop import make_front, make_identifier, sign_constraint
+from ..contract import (
+    MEASUREMENT, pack_time, pack_weights, stamp_nanoseconds, stamp_seconds, WEIGHTS, weights_data,
+    weights_dimension, WEIGHTS_OFFSET)
+from ..core.loop import make_front, make_identifier, sign_constraint
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + IDENTIFIER
 
@@ -65,11 +69,12 @@ class IdentifierNode(ParameterizedNode):
         self.on_change['prediction_horizon'] = self._set_horizon
         if self.settings.algorithm == 'directional':
             self.on_change['dead_zone'] = lambda value: setattr(self.rls, 'dead_zone', value)
-        self._message = Float64MultiArray()
-        weights_layout(self._message, self._order)
-        self._copy_weights()
-        self._publisher = self.create_publisher(Float64MultiArray, 'laguerre_weights', SAMPLE_QOS)
-        self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
+        self._message = Float64MultiArray(data=weights_data(self._order))
+        self._message.layout.dim = [MultiArrayDimension(**weights_dimension(self._order))]
+        self._message.layout.data_offset = WEIGHTS_OFFSET
+        pack_weights(self._message.data, self.rls.weights)
+        self._publisher = self.create_publisher(Float64MultiArray, WEIGHTS, SAMPLE_QOS)
+        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._last_stamp: int | None = None
         self.samples = 0
@@ -93,13 +98,6 @@ class IdentifierNode(ParameterizedNode):
         if constraint is not None:
             self.rls.constrain(*constraint)
         self.settings = settings
-
-    def _copy_weights(self) -> None:
-        """Put the weights in force into the message (the sample time is set per sample)."""
-        data = self._message.data
-        weights = self.rls.weights
-        for i in range(self._order):
-            data[i + 1] = weights[i]
 
     def _on_sample(self, message: JointState) -> None:
         stamp_ns = stamp_nanoseconds(message.header.stamp)
@@ -130,13 +128,13 @@ class IdentifierNode(ParameterizedNode):
                 self._error_count += 1
                 if self.rls.forgot:
                     self.forgetting_samples += 1
-            self._copy_weights()  # they change at ticks only
-        self._message.data[0] = stamp_seconds(message.header.stamp)
+            pack_weights(self._message.data, self.rls.weights)  # they change at ticks only
+        pack_time(self._message.data, stamp_seconds(message.header.stamp))
         self._publisher.publish(self._message)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         self.rls.reset()
-        self._copy_weights()
+        pack_weights(self._message.data, self.rls.weights)
         self.resets += 1
         response.success = True
         response.message = 'identifier reset to its initial weights and covariance'

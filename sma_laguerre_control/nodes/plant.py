@@ -40,11 +40,17 @@ from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
-from .common import (
-    CLOCK_QOS, ConfigurationError, Diagnostics, ERROR, executor_for, main_for, OK, Param,
-    ParameterizedNode, SAMPLE_QOS, SHARED, spin_once, stamp_nanoseconds, WARN)
-from ..model_rate import sample_stamp_ns
-from ..plant import AntagonisticPair, load_disturbances, load_rig, ScenarioError, SingleWire
+from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .parameters import ConfigurationError, Param, ParameterizedNode, SHARED
+from .process import executor_for, main_for, spin_once
+from .qos import CLOCK_QOS, SAMPLE_QOS
+from ..contract import (
+    CLOCK, COMMAND, MEASUREMENT, RECORDER_PROGRESS, stamp_nanoseconds, VOLTAGE_LEFT, VOLTAGE_RIGHT)
+from ..core.model_rate import sample_stamp_ns
+from ..plant import AntagonisticPair, SingleWire
+from ..scenario.disturbances import load_disturbances
+from ..scenario.files import ScenarioError
+from ..scenario.rigs import load_rig
 
 PARAMS = SHARED + (
     Param('rig', 'single_wire', 'rig A (single_wire) or rig B (antagonistic), or a rig file path',
@@ -108,20 +114,20 @@ class PlantNode(ParameterizedNode):
         self._message.position = [0.0]
         self._message.velocity = [0.0]
         self._message.effort = [0.0]
-        self._publisher = self.create_publisher(JointState, 'joint_states', SAMPLE_QOS)
-        self._clock_publisher = (self.create_publisher(ClockMessage, '/clock', CLOCK_QOS)
+        self._publisher = self.create_publisher(JointState, MEASUREMENT, SAMPLE_QOS)
+        self._clock_publisher = (self.create_publisher(ClockMessage, CLOCK, CLOCK_QOS)
                                  if self.lockstep else None)
         self._clock_message = ClockMessage()
         # Commands: rig A takes voltage_command, rig B the split's voltage_left/right.
         self._command = [0.0, 0.0]  # [left or single, right]
         self._fresh = [False, False]
         if self._pair:
-            self.create_subscription(Float64, 'voltage_left',
+            self.create_subscription(Float64, VOLTAGE_LEFT,
                                      lambda m: self._on_command(0, m.data), SAMPLE_QOS)
-            self.create_subscription(Float64, 'voltage_right',
+            self.create_subscription(Float64, VOLTAGE_RIGHT,
                                      lambda m: self._on_command(1, m.data), SAMPLE_QOS)
         else:
-            self.create_subscription(Float64, 'voltage_command',
+            self.create_subscription(Float64, COMMAND,
                                      lambda m: self._on_command(0, m.data), SAMPLE_QOS)
         self.samples = 0
         self.clamped = 0
@@ -142,7 +148,7 @@ class PlantNode(ParameterizedNode):
         self._recorded_ns = -1
         self._wait_recorder = False
         self.recorder_waits = 0
-        self.create_subscription(Header, 'recorder/progress', self._on_progress, SAMPLE_QOS)
+        self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
         Diagnostics(self, self._report)
         if not self.lockstep:
             self._timer = self.create_timer(self.dt, self._tick)
@@ -251,7 +257,7 @@ class PlantNode(ParameterizedNode):
                 pass
             return
         wanted = self.values['wait_for_subscribers']
-        while self.count_subscribers('joint_states') < wanted:
+        while self.count_subscribers(MEASUREMENT) < wanted:
             if not spin_once(executor, 0.05):
                 return
         settle = monotonic() + self.values['start_delay']
@@ -259,7 +265,7 @@ class PlantNode(ParameterizedNode):
             if not spin_once(executor, 0.05):
                 return
         window = self.values['recorder_window']
-        self._wait_recorder = window > 0 and self.count_publishers('recorder/progress') > 0
+        self._wait_recorder = window > 0 and self.count_publishers(RECORDER_PROGRESS) > 0
         self._fresh[0] = self._fresh[1] = False  # nothing before sample 0 answers it
         self._publish_sample(self.rig.displacement)  # sample 0: the rig at rest
         sent = monotonic()
@@ -293,7 +299,7 @@ class PlantNode(ParameterizedNode):
                     'sample is re-published)', throttle_duration_sec=1.0)
             return True
         self.recorder_waits += 1
-        if self.count_publishers('recorder/progress') == 0:
+        if self.count_publishers(RECORDER_PROGRESS) == 0:
             self._wait_recorder = False
             self.get_logger().error(
                 f'lockstep: the recorder has left the graph at t = {t:.3f} s; no longer waiting '

@@ -50,13 +50,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import Header
 
-from .common import (
-    ConfigurationError, Diagnostics, main_for, OK, Param, ParameterizedNode, wall_timer, WARN)
+from .diagnostics import Diagnostics, OK, WARN
+from .parameters import ConfigurationError, Param, ParameterizedNode
+from .process import main_for, wall_timer
+from ..contract import MEASUREMENT, PROGRESS, RECORDED, RECORDED_OPTIONAL
 
-DEFAULT_TOPICS = ['reference', 'reference_stamped', 'joint_states', 'voltage_command',
-                  'laguerre_weights', 'voltage_left', 'voltage_right', '/diagnostics']
-OPTIONAL_TOPICS = frozenset({'reference_stamped', 'voltage_left', 'voltage_right'})
-"""Default topics that only some graphs have (lockstep; rig B): their absence is no warning."""
+DEFAULT_TOPICS = list(RECORDED)
 PARAMS = (
     Param('topics', DEFAULT_TOPICS, 'topics to record (relative names: in the namespace)',
           read_only=True),
@@ -152,18 +151,18 @@ class RecorderNode(ParameterizedNode):
         _sync_directory(path)
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._wanted = {self.resolve_topic_name(t): t for t in v['topics']}
-        self._optional = OPTIONAL_TOPICS if list(v['topics']) == DEFAULT_TOPICS else frozenset()
+        self._optional = RECORDED_OPTIONAL if list(v['topics']) == DEFAULT_TOPICS else frozenset()
         self._connections: dict[str, Any] = {}
         self._raw_subscriptions: list[Any] = []
         self.counts: dict[str, int] = {}
         self._unknown: set[str] = set()
         self._closed = False
-        measurement = self.resolve_topic_name('joint_states')
+        measurement = self.resolve_topic_name(MEASUREMENT)
         self._measurement = measurement if measurement in self._wanted else None
         self._measurements = 0
         self._progress = Header()
         self._progressing = False
-        self._progress_publisher = self.create_publisher(Header, '~/progress', PROGRESS_QOS)
+        self._progress_publisher = self.create_publisher(Header, PROGRESS, PROGRESS_QOS)
         wall_timer(self, 0.1, self._publish_progress)
         wall_timer(self, FLUSH_PERIOD, self._flush)
         # Discovery runs on wall time: with use_sim_time, simulated time only starts once the

@@ -28,10 +28,13 @@ import sys
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from .common import (
-    ConfigurationError, Diagnostics, LATCHED_QOS, main_for, OK, Param, ParameterizedNode,
-    SAMPLE_QOS, SHARED, stamp_nanoseconds, stamp_seconds, wall_timer)
-from ..plant.scenario import load_reference, ReferenceProfile, ScenarioError
+from .diagnostics import Diagnostics, OK
+from .parameters import ConfigurationError, Param, ParameterizedNode, SHARED
+from .process import main_for, wall_timer
+from .qos import LATCHED_QOS, SAMPLE_QOS
+from ..contract import MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds
+from ..scenario.files import ScenarioError
+from ..scenario.references import load_reference, ReferenceProfile
 
 PARAMS = (
     Param('profile', 'variable_steps', 'reference profile in sim/references, or a path',
@@ -65,14 +68,14 @@ class ReferenceGeneratorNode(ParameterizedNode):
             raise ConfigurationError(str(error)) from None
         self.profile = profile.scaled(v['scale'], v['offset'])
         self._dt = 1.0 / v['sample_rate']
-        self._publisher = self.create_publisher(Float64, 'reference', LATCHED_QOS)
-        self.create_subscription(JointState, 'joint_states', self._on_sample, SAMPLE_QOS)
+        self._publisher = self.create_publisher(Float64, REFERENCE, LATCHED_QOS)
+        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
         self._dt_ns = int(round(1e9 / v['sample_rate']))
         self._stamped = None
         if v['time_mode'] == 'lockstep':
             self._stamped = JointState(name=['reference'], position=[0.0])
             self._stamped_publisher = self.create_publisher(
-                JointState, 'reference_stamped', SAMPLE_QOS)
+                JointState, REFERENCE_STAMPED, SAMPLE_QOS)
         self._start = math.nan
         self._message = Float64(data=self.profile.value(0.0))
         self._publisher.publish(self._message)

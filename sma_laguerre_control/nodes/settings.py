@@ -19,10 +19,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
-from .common import Param, SHARED
-from ..loop import ALGORITHMS, laguerre_pole, LoopSettings, profile, PROFILES, PROJECTIONS
-from ..model_input import ModelInput
-from ..sample_guard import GuardSettings
+from .parameters import Param, SHARED
+from ..core.loop import ALGORITHMS, laguerre_pole, LoopSettings, profile, PROFILES, PROJECTIONS
+from ..core.model_input import ModelInput
+from ..core.sample_guard import GuardSettings
 
 CONTROL_PROFILE = Param('control_profile', 'robust',
                         'robust (the default: README, "Profiles") or paper (the article '

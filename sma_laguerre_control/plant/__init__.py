@@ -1,24 +1,27 @@
 """
-Plants the controller runs against (ROS-free, numpy only; the scenario loader needs PyYAML).
+Plants the controller runs against: simulated physics behind one actuator interface.
 
-Every single-input plant has ``step(u, dt) -> y``: apply the input u (V) for dt seconds
-(zero-order hold) and return the output (m) at the end of the interval.
+ROS-free, numpy only, and free of files: a rig is made from its parameters
+(``scenario.load_rig(name).build()`` reads them from sim/).
 
+``Actuator``
+    The interface of both rigs (and, later, hardware drivers): ``channels`` voltage inputs,
+    ``apply(voltages, dt) -> displacement``, ``split(command)``.
 ``SingleWire``
-    Rig A: one SMA wire under a dead weight (paper, 4.1).
+    Rig A: one SMA wire under a dead weight (paper, 4.1); ``step(u, dt) -> y``.
 ``AntagonisticPair``
     Rig B: two SMA wires pulling a slider against each other (paper, 4.8); its ``step``
     takes the two voltages.
-``Sensor``
-    Noise, quantisation and bias, apart from the physics.
+``Sensor``, ``MeasuredPlant``
+    Noise, quantisation and bias, apart from the physics; a rig seen through its sensor.
 ``FirstOrderPlant``
     A linear test plant.
 """
 
+from .actuator import Actuator, split_by_sign
 from .linear import FirstOrderPlant
-from .rigs import AntagonisticPair, SingleWire
-from .scenario import load_disturbances, load_reference, load_rig, ScenarioError
+from .rigs import AntagonisticPair, RigParameters, SingleWire
 from .sensor import MeasuredPlant, Sensor
 
-__all__ = ['AntagonisticPair', 'FirstOrderPlant', 'load_disturbances', 'load_rig',
-           'MeasuredPlant', 'load_reference', 'ScenarioError', 'Sensor', 'SingleWire']
+__all__ = ['Actuator', 'AntagonisticPair', 'FirstOrderPlant', 'MeasuredPlant', 'RigParameters',
+           'Sensor', 'SingleWire', 'split_by_sign']

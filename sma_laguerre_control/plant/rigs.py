@@ -1,19 +1,24 @@
 """
 The paper's two rigs: one wire under a dead weight (A), and an antagonistic pair (B).
 
-Both take their parameters from a rig file in sim/ (``scenario.load_rig``); the defaults are
-the paper's rigs. Disturbances are inputs the model takes while it runs: set
-``ambient_temperature`` (degC) and ``air_speed`` (m/s) at any time. A voltage that is not a
+Both take their parameters as a ``RigParameters`` (``scenario.load_rig`` reads them from a rig
+file in sim/; ``load_rig(name).build()`` makes the rig). Both are ``Actuator``s: ``channels``
+voltage inputs, ``apply(voltages, dt)``, ``split(command)``.
+
+Disturbances are inputs the model takes while it runs: set ``ambient_temperature`` (degC) and
+``air_speed`` (m/s) at any time. A voltage that is not a
 number, negative or above the supply limit, or a dt that is not positive, is refused with
 ValueError before anything is integrated.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
-from typing import Any
+from typing import Protocol
 
+from .actuator import split_by_sign
 from .wire import Wire, WireParameters
 
 GRAVITY = 9.80665
@@ -37,6 +42,20 @@ class Ambient:
     """Air temperature, degC."""
     air_speed: float
     """Air speed at the wire, m/s (0: still air)."""
+
+
+class RigParameters(Protocol):
+    """What a rig is made from (``scenario.Rig`` is one): its kind, wire, ambient, drive."""
+
+    kind: str
+    wire: WireParameters
+    ambient: Ambient
+    supply_limit: float
+    load_mass: float
+    prestrain: float
+    initial_stress: float
+    spring_stiffness: float
+    spring_rest_position: float
 
 
 class _Rig:
@@ -82,17 +101,16 @@ class SingleWire(_Rig):
     Parameters
     ----------
     params:
-        A rig description from ``scenario.load_rig`` (kind single_wire); None: the paper's rig A
-        (sim/rigs/single_wire.yaml).
+        A rig description of kind single_wire (``scenario.load_rig('single_wire')``: the
+        paper's rig A, sim/rigs/single_wire.yaml).
     seed:
         Unused by the physics, which is deterministic; accepted so that every plant takes one.
 
     """
 
-    def __init__(self, params: Any = None, seed: int | None = None) -> None:
-        if params is None:
-            from .scenario import load_rig
-            params = load_rig('single_wire')
+    channels = 1
+
+    def __init__(self, params: RigParameters, seed: int | None = None) -> None:
         if params.kind != 'single_wire':
             raise ValueError(f'SingleWire needs a single_wire rig, got {params.kind!r}')
         super().__init__(params.ambient, params.supply_limit)
@@ -104,6 +122,14 @@ class SingleWire(_Rig):
         self._rest_strain = self.wire.strain
         self._displacement = 0.0
         self.velocity = 0.0
+
+    def apply(self, voltages: Sequence[float], dt: float) -> float:
+        """Apply ``voltages[0]`` (V) for dt seconds; return the displacement (m)."""
+        return self.step(voltages[0], dt)
+
+    def split(self, command: float) -> tuple[float, ...]:
+        """Return the input of one command: the command itself."""
+        return (command,)
 
     @property
     def load_stress(self) -> float:
@@ -166,17 +192,16 @@ class AntagonisticPair(_Rig):
     Parameters
     ----------
     params:
-        A rig description from ``scenario.load_rig`` (kind antagonistic); None: rig B
-        (sim/rigs/antagonistic.yaml).
+        A rig description of kind antagonistic (``scenario.load_rig('antagonistic')``: rig B,
+        sim/rigs/antagonistic.yaml).
     seed:
         Unused by the deterministic physics.
 
     """
 
-    def __init__(self, params: Any = None, seed: int | None = None) -> None:
-        if params is None:
-            from .scenario import load_rig
-            params = load_rig('antagonistic')
+    channels = 2
+
+    def __init__(self, params: RigParameters, seed: int | None = None) -> None:
         if params.kind != 'antagonistic':
             raise ValueError(f'AntagonisticPair needs an antagonistic rig, got {params.kind!r}')
         super().__init__(params.ambient, params.supply_limit)
@@ -250,6 +275,14 @@ class AntagonisticPair(_Rig):
     def _commit(self, x: float) -> None:
         self.left.set_strain(self._prestrain + x / self._length)
         self.right.set_strain(self._prestrain - x / self._length)
+
+    def apply(self, voltages: Sequence[float], dt: float) -> float:
+        """Apply (left, right) voltages (V) for dt seconds; return the displacement (m)."""
+        return self.step(voltages[0], voltages[1], dt)
+
+    def split(self, command: float) -> tuple[float, ...]:
+        """Return (left, right) of one signed command (``split_by_sign``)."""
+        return split_by_sign(command)
 
     def step(self, voltage_left: float, voltage_right: float, dt: float) -> float:
         """Apply the two voltages (V) for dt seconds; return the displacement (m)."""

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from .actuator import Actuator
+
 
 class Sensor:
     """
@@ -64,19 +66,15 @@ class MeasuredPlant:
     A rig seen through its sensor: ``step(u, dt)`` returns the measurement.
 
     This is what a controller sees (the offline loop and the experiments use it); the true
-    displacement stays available as ``rig.displacement``. A two-wire rig (its ``step`` takes
-    two voltages) gets the signed command split by sign, as the antagonistic_split node does.
+    displacement stays available as ``rig.displacement``. The command goes through the rig's
+    ``split`` (a two-wire rig gets it split by sign, as the antagonistic_split node does).
     """
 
-    def __init__(self, rig, sensor: Sensor) -> None:
-        from ..control import split_by_sign
+    def __init__(self, rig: Actuator, sensor: Sensor) -> None:
         self.rig = rig
         self.sensor = sensor
-        self._split = split_by_sign if hasattr(rig, 'left') else None
 
     def step(self, u: float, dt: float) -> float:
         """Apply u for dt seconds and return the measured output."""
-        if self._split is not None:
-            left, right = self._split(u)
-            return self.sensor.measure(self.rig.step(left, right, dt))
-        return self.sensor.measure(self.rig.step(u, dt))
+        rig = self.rig
+        return self.sensor.measure(rig.apply(rig.split(u), dt))

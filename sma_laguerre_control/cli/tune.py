@@ -20,9 +20,9 @@ import sys
 
 import numpy as np
 
-from . import cli
-from .model_input import ModelInput
-from .tuning import fit_step, recommend, rig_step
+from . import common as cli
+from ..core.model_input import ModelInput
+from ..experiments.tuning import fit_step, recommend, rig_step
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -46,7 +46,7 @@ def _record(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray, np.ndarra
     if args.rig is not None:
         return rig_step(cli.load_rig(args.rig), args.voltage, dt=1.0 / args.sample_rate)
     if args.bag is not None:
-        from .analysis import read_bag
+        from ..analysis.bags import read_bag
         signals = read_bag(args.bag)
         return signals.time, signals.applied, signals.output
     try:
@@ -68,8 +68,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 1.0 <= args.sample_rate <= 10000.0:  # the nodes' sample_rate range
         return cli.fail('tune', f'--sample-rate must lie in [1, 10000] Hz, got '
                                 f'{args.sample_rate:g}')
-    from .analysis import BagError
-    from .plant.scenario import ScenarioError
+    from ..analysis.bags import BagError
+    from ..scenario.files import ScenarioError
     try:
         time, voltage, output = _record(args)
         model = fit_step(time, voltage, output, args.model_input)

@@ -1,5 +1,5 @@
 """
-``reindex BAG``: recover a bag that its recorder did not close (SIGKILL, power loss, full disk).
+Recover a bag that its recorder did not close (SIGKILL, power loss, full disk).
 
 A recorder that dies leaves a bag directory without metadata.yaml, with an mcap file that
 lacks its summary and footer (or an sqlite3 file whose last transaction was not committed),
@@ -31,7 +31,7 @@ file, nothing readable), with one line on stderr.
 from __future__ import annotations
 
 from binascii import crc32
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 import os
 from pathlib import Path
@@ -42,7 +42,7 @@ import sys
 import tempfile
 from typing import Any
 
-from . import cli
+from ..text import one_line
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 IDL_SEPARATOR = '=' * 80 + '\n'
@@ -205,7 +205,7 @@ class McapSource:
                 raise _Malformed('its records fail their CRC')
         except Exception as error:  # noqa: B902 (struct, UnicodeDecodeError, zstd, lz4 errors)
             self.problems.append(f'{name}: the chunk at byte {where} is unreadable '
-                                 f'({cli.one_line(error) or type(error).__name__}); skipped')
+                                 f'({one_line(error) or type(error).__name__}); skipped')
             return
         inner = memoryview(records)
         pos = 0
@@ -299,7 +299,7 @@ class Sqlite3Source:
                 topics = self._topics(cursor)
                 rows = cursor.execute('SELECT topic_id, timestamp, data FROM messages ORDER BY id')
             except sqlite3.DatabaseError as error:
-                self.problems.append(f'{name}: unreadable ({cli.one_line(error)})')
+                self.problems.append(f'{name}: unreadable ({one_line(error)})')
                 return
             skipped = 0
             while True:
@@ -307,7 +307,7 @@ class Sqlite3Source:
                     row = rows.fetchone()
                 except sqlite3.DatabaseError as error:
                     self.problems.append(f'{name}: unreadable after {count} messages '
-                                         f'({cli.one_line(error)}); the rest is lost')
+                                         f'({one_line(error)}); the rest is lost')
                     break
                 if row is None:
                     break
@@ -521,29 +521,3 @@ def recover(bag: str | os.PathLike[str], force: bool = False) -> Recovery:
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     return result
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    """Recover a bag; print the report."""
-    import argparse
-    parser = cli.Parser(prog='reindex', description=__doc__,
-                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('bag', type=Path, help='the bag directory')
-    parser.add_argument('--force', action='store_true',
-                        help='rewrite the bag even if it opens as it is')
-    try:
-        options = parser.parse_args(args)
-    except cli.UsageError as error:
-        return cli.fail('reindex', error)
-    try:
-        result = recover(options.bag, options.force)
-    except RecoveryError as error:
-        return cli.fail('reindex', error)
-    except OSError as error:
-        return cli.fail('reindex', cli.os_error(error))
-    print(result.report())
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import experiments as ex
-from .loop import profile
+from . import runs as ex
+from ..core.loop import profile
 
 TARGETS = (
     ('no unstable run in the robustness grid', 'unstable runs', lambda v: v == 0),

@@ -37,9 +37,11 @@ import sys
 
 import numpy as np
 
-from . import analysis, cli
-from .loop import LoopSettings, make_model, profile, PROFILES
-from .model_input import ModelInput
+from . import common as cli
+from .. import analysis, contract
+from ..core.loop import LoopSettings, make_model, profile, PROFILES
+from ..core.model_input import ModelInput
+from ..text import one_line
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -48,11 +50,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', type=Path, help='bag directory or .mcap file')
     parser.add_argument('--namespace', default='', help='namespace of the relative topics')
-    parser.add_argument('--measurement-topic', default='joint_states')
-    parser.add_argument('--reference-topic', default='reference')
-    parser.add_argument('--command-topic', default='voltage_command')
-    parser.add_argument('--weights-topic', default='laguerre_weights')
-    parser.add_argument('--reference-stamped-topic', default='reference_stamped')
+    parser.add_argument('--measurement-topic', default=contract.MEASUREMENT)
+    parser.add_argument('--reference-topic', default=contract.REFERENCE)
+    parser.add_argument('--command-topic', default=contract.COMMAND)
+    parser.add_argument('--weights-topic', default=contract.WEIGHTS)
+    parser.add_argument('--reference-stamped-topic', default=contract.REFERENCE_STAMPED)
     parser.add_argument('--smoothing', type=cli.non_negative, default=0.05, metavar='S',
                         help='centred moving average on y, s (default: %(default)s)')
     parser.add_argument('--band', type=cli.positive, default=0.05,
@@ -236,7 +238,7 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
             error = identification_error(signals, model_settings(args, signals.weights.shape[1]),
                                          dt)
         except (ValueError, ArithmeticError) as reason:
-            print(f'analyze: no identification error: {cli.one_line(reason)}', file=sys.stderr)
+            print(f'analyze: no identification error: {one_line(reason)}', file=sys.stderr)
     if error is not None and np.isfinite(error).any():
         print(f'identification error: mean {np.nanmean(error):.3e} m, '
               f'variance {np.nanvar(error):.3e} m^2')

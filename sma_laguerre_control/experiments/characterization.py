@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from .control import split_by_sign
-from .plant import AntagonisticPair, SingleWire
-from .plant.scenario import load_rig, Rig
+
+from ..plant import AntagonisticPair, SingleWire, split_by_sign
+from ..scenario.rigs import load_rig, Rig
 
 DT = 1e-3
 """Sample period of every protocol, s (the paper's 1 kHz)."""
@@ -36,7 +36,7 @@ class Record:
 def run_single_wire(voltages: Sequence[float] | np.ndarray, rig: SingleWire | None = None,
                     air_speed: np.ndarray | None = None) -> Record:
     """Apply a voltage per sample to rig A (a new one unless given) and record it."""
-    rig = rig or SingleWire()
+    rig = rig or SingleWire(load_rig('single_wire'))
     volts = np.asarray(voltages, dtype=float)
     n = volts.shape[0]
     out = {name: np.empty(n) for name in
@@ -84,7 +84,7 @@ class PairRecord:
 
 def run_pair(commands: np.ndarray, rig: AntagonisticPair | None = None) -> PairRecord:
     """Apply a signed command per sample to rig B (split by sign) and record it."""
-    rig = rig or AntagonisticPair()
+    rig = rig or AntagonisticPair(load_rig('antagonistic'))
     n = commands.shape[0]
     x = np.empty(n)
     t_left = np.empty(n)

@@ -27,8 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .control import (
-    DEFAULT_PHI_MIN, horizon_matrices, PredictiveLaw, SATURATED, status_share)
+from .control import DEFAULT_PHI_MIN, horizon_matrices, PredictiveLaw, SATURATED, status_share
 from .identification import (
     default_weights, DirectionalForgettingRLS, ExponentialForgettingRLS, static_gain_weights)
 from .laguerre import laguerre_matrices, LaguerreFilter

@@ -33,14 +33,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .model_input import ModelInput
-
-if TYPE_CHECKING:
-    from .plant.scenario import Rig
+from ..core.model_input import ModelInput
+from ..plant.sensor import MeasuredPlant
+from ..scenario.rigs import load_rig, Rig
 
 RESOLUTION = 500.0
 """Model periods per Laguerre time constant (see the module docstring)."""
@@ -120,7 +118,7 @@ def fit_step(time: np.ndarray, voltage: np.ndarray, output: np.ndarray,
     mapping = ModelInput.parse(model_input)
     step = mapping.to_model(float(voltage[start])) - mapping.to_model(float(voltage[start - 1]))
     period = float(np.median(np.diff(time)))
-    from .analysis import moving_average
+    from ..analysis.criteria import moving_average
     smooth = moving_average(output, max(int(round(smoothing / period)), 1))
     initial = float(np.mean(smooth[max(start - 10, 0):start]))
     final = float(np.mean(output[-max(int(0.05 * output.size), 1):]))
@@ -153,7 +151,7 @@ STEP_DURATION = 60.0
 """How long ``rig_step`` holds the step, s (both rigs settle well within it)."""
 
 
-def rig_step(rig: 'Rig | str', voltage: float | None = None, duration: float = STEP_DURATION,
+def rig_step(rig: Rig | str, voltage: float | None = None, duration: float = STEP_DURATION,
              seed: int = 0, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     Record an open-loop step of a simulated rig through its sensor, as a user would.
@@ -161,11 +159,9 @@ def rig_step(rig: 'Rig | str', voltage: float | None = None, duration: float = S
     One sample at rest, then ``voltage`` (default: the supply limit; on rig B the signed
     command, positive heats the right wire) for ``duration`` s. Returns (time, voltage, output).
     """
-    from .experiments import make_plant, Spec
-    from .plant.scenario import load_rig
     loaded = load_rig(rig) if isinstance(rig, str) else rig
     step = loaded.supply_limit if voltage is None else float(voltage)
-    plant = make_plant(Spec('tune', 'tune', rig=str(loaded.path), seed=seed), loaded)
+    plant = MeasuredPlant(loaded.build(), loaded.make_sensor(seed))
     samples = int(round(duration / dt)) + 1
     voltages = np.full(samples, step)
     voltages[0] = 0.0
@@ -173,7 +169,7 @@ def rig_step(rig: 'Rig | str', voltage: float | None = None, duration: float = S
     return np.arange(samples) * dt, voltages, output
 
 
-def tune_rig(rig: 'Rig | str', model_input: ModelInput | str = ModelInput.VOLTAGE,
+def tune_rig(rig: Rig | str, model_input: ModelInput | str = ModelInput.VOLTAGE,
              sample_period: float = 1e-3) -> tuple[StepModel, Recommendation]:
     """Step a simulated rig open loop, fit the step and return (model, recommendation)."""
     time, voltage, output = rig_step(rig, dt=sample_period)

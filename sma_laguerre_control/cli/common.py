@@ -14,6 +14,10 @@ import math
 import sys
 from typing import NoReturn
 
+from ..scenario.files import ScenarioError
+from ..scenario.rigs import load_rig as load, Rig
+from ..text import one_line
+
 
 class UsageError(Exception):
     """The command line is wrong; the message says how."""
@@ -25,11 +29,6 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Raise UsageError with argparse's message."""
         raise UsageError(f'{message} (see {self.prog} --help)')
-
-
-def one_line(message: object) -> str:
-    """Return a message on one line: runs of whitespace, newlines included, become a space."""
-    return ' '.join(str(message).split())
 
 
 def fail(prog: str, message: object) -> int:
@@ -65,15 +64,14 @@ def non_negative(text: str) -> float:
     return value
 
 
-def load_rig(name: str) -> object:
+def load_rig(name: str) -> Rig:
     """
-    Load a rig file as plant.scenario does, with every failure a ScenarioError naming the file.
+    Load a rig file as scenario.load_rig does, with every failure a ScenarioError naming the file.
 
-    The loader itself lets two kinds through (to be fixed in scenario._read_yaml): a file that
+    The loader itself lets two kinds through (to be fixed in scenario.files.read_yaml): a file that
     is not UTF-8 (UnicodeDecodeError, whose message names no file) and YAML nested too deeply
     for PyYAML's recursive parser (RecursionError).
     """
-    from .plant.scenario import load_rig as load, ScenarioError
     try:
         return load(name)
     except ScenarioError:

@@ -257,20 +257,6 @@ class PredictiveLaw:
         return self._model_input.to_voltage(command)
 
 
-def split_by_sign(command: float) -> tuple[float, float]:
-    """
-    Return (left, right) wire voltages for a signed command (paper 4.8).
-
-    A negative command heats the left wire with its magnitude, a positive one the right wire;
-    the other wire gets 0 V. A command that is not a number gives (0, 0).
-    """
-    if command < 0.0:
-        return -command, 0.0
-    if command > 0.0:
-        return 0.0, command
-    return 0.0, 0.0
-
-
 class PIController:
     """
     The baseline a user would otherwise pick: PI with back-calculation anti-windup.

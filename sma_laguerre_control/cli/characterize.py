@@ -21,8 +21,10 @@ import time
 
 import numpy as np
 
-from . import characterization as ch, cli
-from .plant import AntagonisticPair, ScenarioError, SingleWire
+from . import common as cli
+from ..experiments import characterization as ch
+from ..plant import AntagonisticPair, SingleWire
+from ..scenario.files import ScenarioError
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

@@ -20,12 +20,15 @@ from typing import Any
 
 import numpy as np
 
-from . import analysis, sample_guard
-from .control import LawStatus, PIController, SATURATED, status_share
-from .loop import ClosedLoop, profile
-from .plant import AntagonisticPair, MeasuredPlant, SingleWire
-from .plant.scenario import load_disturbances, load_reference, load_rig, Rig
 from .tuning import tune_rig
+from .. import analysis
+from ..core import sample_guard
+from ..core.control import LawStatus, PIController, SATURATED, status_share
+from ..core.loop import ClosedLoop, profile
+from ..plant import MeasuredPlant, SingleWire
+from ..scenario.disturbances import load_disturbances
+from ..scenario.references import load_reference
+from ..scenario.rigs import load_rig, Rig
 
 DT = 1e-3
 MM = 1e-3
@@ -137,8 +140,7 @@ class _Disturbed:
 def make_plant(spec: Spec, rig: Rig | None = None):
     """Return the measured (and disturbed) rig of a run (``rig``: its loaded parameters)."""
     rig = rig or load_rig(spec.rig)
-    physics = AntagonisticPair(rig) if rig.kind == 'antagonistic' else SingleWire(rig)
-    plant = MeasuredPlant(physics, rig.make_sensor(spec.seed))
+    plant = MeasuredPlant(rig.build(), rig.make_sensor(spec.seed))
     if spec.disturbances:
         return _Disturbed(plant, load_disturbances(spec.disturbances))
     return plant

@@ -22,10 +22,12 @@ from pathlib import Path
 import sys
 import time
 
-from . import analyze, cli
-from .graph import Graph, RIG_NODES
-from .plant.scenario import load_reference, load_rig, ScenarioError
-from .tuning import tune_rig
+from . import analyze, common as cli
+from ..experiments.tuning import tune_rig
+from ..nodes.graph import Graph, RIG_NODES
+from ..scenario.files import ScenarioError
+from ..scenario.references import load_reference
+from ..scenario.rigs import load_rig
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

@@ -20,10 +20,12 @@ import sys
 import time
 from typing import Any
 
-from . import analysis, cli, experiments as ex
-from .loop import make_identifier, profile, PROFILES
-from .plant.scenario import ScenarioError
-from .report import fmt
+from . import common as cli
+from .. import analysis
+from ..core.loop import make_identifier, profile, PROFILES
+from ..experiments import runs as ex
+from ..experiments.report import fmt
+from ..scenario.files import ScenarioError
 
 EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline',
                'robustness', 'levers', 'tail')
@@ -235,7 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     elapsed = time.perf_counter() - start
     print(f'sweep: {len(runs)} runs in {elapsed:.1f} s of wall time', flush=True)
     done_results = [r for r in results if r is not None]
-    from .report import write_report
+    from ..experiments.report import write_report
     try:
         if args.json:
             entries = analysis.json_safe([r.entry() for r in done_results])

@@ -21,7 +21,7 @@ import tempfile
 import time
 from typing import Any, IO
 
-from .plant.scenario import package_directory
+from ..resources import package_directory
 
 RIG_NODES = {
     'single_wire': ('recorder', 'identifier', 'controller', 'reference_generator', 'plant'),
@@ -32,13 +32,19 @@ RIG_NODES = {
 
 
 def executable(name: str) -> str:
-    """Return the path of one of the package's executables (next to this Python, or on PATH)."""
-    beside = Path(sys.executable).parent / name
+    """
+    Return the path of one of the package's executables by its short name (``controller``).
+
+    The console script ``sma-<name>`` (dashes for underscores): next to this Python, or on
+    PATH.
+    """
+    script = 'sma-' + name.replace('_', '-')
+    beside = Path(sys.executable).parent / script
     if beside.exists():
         return str(beside)
-    found = shutil.which(name)
+    found = shutil.which(script)
     if found is None:
-        raise FileNotFoundError(f'executable {name!r} not found; install the package first')
+        raise FileNotFoundError(f'executable {script!r} not found; install the package first')
     return found
 
 

@@ -16,13 +16,14 @@ import time
 
 import numpy as np
 
-from . import analysis, cli
-from .control import LawStatus, SATURATED, status_share
-from .loop import (
+from . import common as cli
+from .. import analysis
+from ..core.control import LawStatus, SATURATED, status_share
+from ..core.loop import (
     ALGORITHMS, ClosedLoop, laguerre_pole, LoopResult, LoopSettings, profile, PROFILES)
-from .model_input import ModelInput
-from .plant import FirstOrderPlant
-from .tuning import fit_step, recommend
+from ..core.model_input import ModelInput
+from ..experiments.tuning import fit_step, recommend
+from ..plant import FirstOrderPlant
 
 DEFAULT_STEPS_MM = (2.0, 1.0, 2.5, 0.5)
 

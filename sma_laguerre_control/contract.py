@@ -1,0 +1,122 @@
+"""
+The message contract of the graph: topic names, their types, the weights layout, stamps.
+
+ROS-free (no rclpy, no message classes): the nodes, the recorder's defaults and the bag
+reader all take the names and the layouts from here, so that what is published is what is
+recorded and what is analysed.
+
+Topics (relative names, resolved in the node's namespace; README, "Topics and QoS"):
+
+========================  ==============================  ===================================
+name                      type                            carries
+========================  ==============================  ===================================
+``joint_states``          sensor_msgs/msg/JointState      position[0] y (m), effort[0] applied
+                                                          voltage (V), header.stamp sample time
+``voltage_command``       std_msgs/msg/Float64            the controller's command u (V)
+``voltage_left/right``    std_msgs/msg/Float64            rig B: the two wires' voltages (V)
+``laguerre_weights``      std_msgs/msg/Float64MultiArray  [t, c_0 .. c_(N-1)] (see below)
+``reference``             std_msgs/msg/Float64            the set point (m), from any tool
+``reference_stamped``     sensor_msgs/msg/JointState      lockstep: the set point of a sample
+``recorder/progress``     std_msgs/msg/Header             stamp of the last sample written
+========================  ==============================  ===================================
+
+Stamps are builtin_interfaces/Time; the model ticks count integer nanoseconds
+(``stamp_nanoseconds``), criteria and logs use float seconds (``stamp_seconds``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+from typing import Any, Protocol
+
+MEASUREMENT = 'joint_states'
+COMMAND = 'voltage_command'
+VOLTAGE_LEFT = 'voltage_left'
+VOLTAGE_RIGHT = 'voltage_right'
+WEIGHTS = 'laguerre_weights'
+REFERENCE = 'reference'
+REFERENCE_STAMPED = 'reference_stamped'
+RECORDER_PROGRESS = 'recorder/progress'
+PROGRESS = '~/progress'
+"""The recorder's own name for it (private: recorder/progress for a node named recorder)."""
+DIAGNOSTICS = '/diagnostics'
+CLOCK = '/clock'
+
+TYPES = {
+    MEASUREMENT: 'sensor_msgs/msg/JointState',
+    COMMAND: 'std_msgs/msg/Float64',
+    VOLTAGE_LEFT: 'std_msgs/msg/Float64',
+    VOLTAGE_RIGHT: 'std_msgs/msg/Float64',
+    WEIGHTS: 'std_msgs/msg/Float64MultiArray',
+    REFERENCE: 'std_msgs/msg/Float64',
+    REFERENCE_STAMPED: 'sensor_msgs/msg/JointState',
+    RECORDER_PROGRESS: 'std_msgs/msg/Header',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+"""The message type of each topic, as rosbag2 names it."""
+
+RECORDED = (REFERENCE, REFERENCE_STAMPED, MEASUREMENT, COMMAND, WEIGHTS, VOLTAGE_LEFT,
+            VOLTAGE_RIGHT, DIAGNOSTICS)
+"""What the recorder records by default."""
+RECORDED_OPTIONAL = frozenset({REFERENCE_STAMPED, VOLTAGE_LEFT, VOLTAGE_RIGHT})
+"""Recorded topics a graph may lack (realtime runs, rig A) without the recorder warning."""
+
+WEIGHT_LABEL = 'laguerre_weight'
+WEIGHTS_OFFSET = 1
+"""
+laguerre_weights: ``data = [t, c_0 .. c_(N-1)]``.
+
+Float64MultiArray has no header, so ``layout.data_offset = 1`` skips one leading element,
+which carries the time (s, the joint_states stamp) of the sample the weights were identified
+from; dimension 0, labelled ``laguerre_weight``, holds the N weights. Generic consumers that
+honour data_offset read the weights alone.
+"""
+
+
+class Time(Protocol):
+    """A builtin_interfaces/Time, or anything with its two fields."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_nanoseconds(stamp: Time) -> int:
+    """Return a builtin_interfaces/Time as integer nanoseconds (model ticks use these)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def stamp_seconds(stamp: Time) -> float:
+    """Return a builtin_interfaces/Time as float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def weights_dimension(order: int) -> dict[str, Any]:
+    """Return the fields of the one MultiArrayDimension of laguerre_weights with N weights."""
+    return {'label': WEIGHT_LABEL, 'size': order, 'stride': order}
+
+
+def weights_data(order: int) -> list[float]:
+    """Return the data of a laguerre_weights message with N weights, all zero, time zero."""
+    return [0.0] * (WEIGHTS_OFFSET + order)
+
+
+def pack_weights(data: list[float], weights: Sequence[float]) -> None:
+    """Write the weights into a message's data, in place (no allocation at 1 kHz)."""
+    for i, c in enumerate(weights):
+        data[WEIGHTS_OFFSET + i] = c
+
+
+def pack_time(data: list[float], time: float) -> None:
+    """Write the sample time (s) the weights were identified from into a message's data."""
+    data[0] = time
+
+
+def unpack_weights(data_offset: int, data: Sequence[float]) -> tuple[float, Sequence[float]]:
+    """
+    Return (sample time s, weights) of a laguerre_weights message's layout offset and data.
+
+    A message without the time (data_offset 0, from another publisher) has time NaN.
+    """
+    time = float(data[0]) if data_offset >= WEIGHTS_OFFSET else math.nan
+    return time, data[data_offset:]

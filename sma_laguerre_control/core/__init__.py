@@ -1,0 +1,22 @@
+"""
+The controller itself, ROS-free (numpy only): what the paper's equations say.
+
+``laguerre``
+    The Laguerre network (eqs. 4-10) and its state filter.
+``identification``
+    DF-RLS (eqs. 11-14), exponential-forgetting RLS, the outlier bound.
+``control``
+    The predictive law (eqs. 15-21), saturated and guarded; the PI baseline.
+``model_input``
+    Whether the model input is the voltage or the signed squared voltage.
+``model_rate``
+    The model's own period: which samples are model ticks, missed periods, clock jumps.
+``sample_guard``
+    Bad samples (non-finite, out of range, jumps, stuck) held before they reach the model.
+``loop``
+    The settings and profiles (``LoopSettings``, ``PROFILES``), the order of operations on
+    one sample (``SampleFront``, ``act``) and the offline closed loop (``ClosedLoop``); the
+    nodes run the same objects.
+
+Nothing here imports anything outside ``core`` (test_architecture checks it).
+"""

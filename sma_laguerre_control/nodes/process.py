@@ -1,0 +1,147 @@
+"""Running a node as a process: signals, the spin loop, main(), a teardown that cannot hang."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+import faulthandler
+import os
+import signal
+import sys
+import threading
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from .parameters import ConfigurationError, usage
+
+
+_STOP = threading.Event()
+"""Set by SIGINT or SIGTERM (see main_for); the node loops end at their next spin."""
+
+
+def _request_stop(signum: int, _frame: Any) -> None:
+    _STOP.set()
+
+
+def stop_requested() -> bool:
+    """Return True once SIGINT or SIGTERM has arrived or ROS has been shut down."""
+    return _STOP.is_set() or not rclpy.ok()
+
+
+def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
+    """
+    Spin once; return False once a stop is requested (SIGINT, SIGTERM or shutdown).
+
+    A shutdown by another thread can land between the check and the wait; the error rclpy then
+    raises means "stop", not a failure.
+    """
+    if stop_requested():
+        return False
+    try:
+        executor.spin_once(timeout_sec=timeout)
+    except Exception:  # noqa: B902 (RCLError is not importable as a public name)
+        if rclpy.ok():
+            raise
+        return False
+    return True
+
+
+@contextmanager
+def executor_for(node: Node) -> Iterator[SingleThreadedExecutor]:
+    """Yield a single-threaded executor spinning ``node``; shut it down on the way out."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        yield executor
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def spin(node: Node) -> None:
+    """Spin until a stop is requested, with a loop that SIGINT and SIGTERM can end."""
+    with executor_for(node) as executor:
+        while spin_once(executor, 0.1):
+            pass
+
+
+TEARDOWN_LIMIT = 5.0
+"""Wall time the node's teardown (destroy_node, shutdown) may take before the process exits."""
+
+
+def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
+    """
+    Run a node until SIGINT or SIGTERM; return the process exit code.
+
+    The signals only set a flag that the node's loop polls (every 0.1 s at most); the loop then
+    returns, the node is destroyed (the recorder closes its bag) and ROS is shut down, all on
+    the main thread. rclpy's own handlers are not installed: they shut the context down from a
+    thread of their own while the main thread may be taking a message, and a recorder stopped
+    that way in the middle of a run died of SIGSEGV (once in CI, exit code -11).
+
+    The teardown may take ``TEARDOWN_LIMIT`` s. On a loaded machine rclpy's
+    ``destroy_node`` was seen to hang in the middleware for good (twice, in
+    ``Node.destroy_node``: the stacks that Graph.stop's SIGUSR1 wrote to the log), after the
+    node had done its work and the recorder had closed its bag. Then the process says so on
+    stderr, writes every thread's stack, and exits with its code anyway.
+    """
+    argv = sys.argv[1:] if args is None else list(args)
+    if argv and argv[0] in ('-h', '--help'):
+        print(usage(node_class, getattr(node_class, 'PARAMS', ())))
+        return 0
+    faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    code = 1  # until the node has run and stopped as it should (an exception keeps it)
+    try:
+        node = node_class()
+        runner = getattr(node, 'run', None)
+        if runner is not None:
+            runner()
+        else:
+            spin(node)
+        code = 0
+    except ExternalShutdownException:
+        code = 0
+    except ConfigurationError as error:
+        print(f'{node_class.__name__}: {error}', file=sys.stderr)
+        code = 2
+    finally:
+        _teardown(node, code)
+    return code
+
+
+def _teardown(node: Node | None, code: int) -> None:
+    """Destroy the node and shut ROS down; exit with ``code`` if that hangs."""
+    def give_up() -> None:
+        print(f'teardown still running after {TEARDOWN_LIMIT:g} s (rclpy/middleware); '
+              f'exiting with code {code}', file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(all_threads=True)
+        os._exit(code)
+
+    watchdog = threading.Timer(TEARDOWN_LIMIT, give_up)
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    finally:
+        watchdog.cancel()
+
+
+def wall_timer(node: Node, period: float, callback: Callable[[], None]) -> Any:
+    """
+    Create a timer on the steady (wall) clock, whatever the node's use_sim_time.
+
+    For what must go on while simulated time waits: diagnostics, watchdogs, discovery, and
+    repeats a late subscriber needs.
+    """
+    return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
