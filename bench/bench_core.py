@@ -64,9 +64,9 @@ def main() -> None:
         plant = FirstOrderPlant(gain=1.4e-3, time_constant=5.0, noise_std=2e-6, seed=1)
         plant_us = per_call_us(lambda: plant.step(1.0, 1e-3))
         for label, settings in (
-                ('ClosedLoop.step, paper (every sample)', profile('paper', order=n)),
-                ('ClosedLoop.step, robust (mean per sample)', LoopSettings(order=n)),
-                ('ClosedLoop.step, robust (a model tick)', LoopSettings(order=n,
+                ('ClosedLoop.step, paper (every sample)', profile('paper', laguerre_order=n)),
+                ('ClosedLoop.step, robust (mean per sample)', LoopSettings(laguerre_order=n)),
+                ('ClosedLoop.step, robust (a model tick)', LoopSettings(laguerre_order=n,
                                                                         model_period=None))):
             loop = ClosedLoop(settings)
             reference = iter(np.tile(np.repeat([1e-3, 3e-3], 3000),

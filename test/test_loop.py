@@ -38,7 +38,7 @@ def test_paper_defaults_reach_a_step_without_steady_state_error():
 @pytest.mark.parametrize('c0', [[5e-3, 0, 0, 0, 0], [1e-2, 0, 0, 0, 0],
                                 [3e-4, 2e-4, 1e-4, 5e-5, 0]])
 def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
-    settings = paper(identify=False, c0=c0)
+    settings = paper(identify=False, initial_weights=c0)
     result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 30.0), (1e-3, 30.0)))
     for end in (30_000, 60_000):
         assert abs(settled_error(result, end)) < 1e-6 * 1e-3, end
@@ -47,7 +47,7 @@ def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
 def test_model_that_breaks_the_stability_condition_cycles_within_the_limits():
     """Section 3.3: for this model Hp = 3 is too short (eq. 25 has |z| > 1)."""
     c0 = np.array([2e-4, -1e-4, 3e-4, 0, 1e-4])
-    loop = ClosedLoop(paper(identify=False, c0=c0))
+    loop = ClosedLoop(paper(identify=False, initial_weights=c0))
     assert loop.law.model_loop_radius(c0) > 1.0
     result = loop.run(FirstOrderPlant(), steps((2e-3, 20.0)))
     assert abs(settled_error(result, 20_000)) > 0.01 * 2e-3  # no convergence
@@ -59,14 +59,14 @@ def test_model_that_breaks_the_stability_condition_cycles_within_the_limits():
 
 def test_noisy_plant_tracks_in_the_mean():
     plant = FirstOrderPlant(noise_std=2e-6, seed=3)
-    settings = paper(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, initial_weights=[5e-3, 0, 0, 0, 0])
     result = ClosedLoop(settings).run(plant, steps((1.5e-3, 10.0)))
     assert abs(settled_error(result, len(result.output), window=5.0)) < 0.01 * 1.5e-3
 
 
 def test_saturation_does_not_wind_up():
     """Unreachable reference for 10 s (the law sits at 3 V), then a reachable one."""
-    settings = paper(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, initial_weights=[5e-3, 0, 0, 0, 0])
     result = ClosedLoop(settings).run(FirstOrderPlant(), steps((5e-3, 10.0), (1e-3, 10.0)))
     before = result.command[9_000:10_000]
     assert np.all(before == 3.0)
@@ -86,7 +86,7 @@ def test_driving_the_filter_with_the_unsaturated_command_would_wind_up():
                                             self.identifier.weights)
             return self.command
 
-    settings = paper(identify=False, c0=[5e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, initial_weights=[5e-3, 0, 0, 0, 0])
     reference = steps((5e-3, 10.0), (1e-3, 10.0))
     wound = UnsaturatedFilterLoop(settings).run(FirstOrderPlant(), reference)
     below = np.nonzero(wound.command[10_000:] < 3.0)[0]
@@ -97,7 +97,7 @@ def test_driving_the_filter_with_the_unsaturated_command_would_wind_up():
 def test_r_positive_leaves_the_predicted_offset():
     weights = [5e-3, 0, 0, 0, 0]
     r = 2e-5
-    settings = paper(identify=False, c0=weights, control_weight=r)
+    settings = paper(identify=False, initial_weights=weights, control_weight=r)
     loop = ClosedLoop(settings)
     result = loop.run(FirstOrderPlant(), steps((1e-3, 20.0)))
     phi, _ = loop.law.gains(np.array(weights))
@@ -107,14 +107,14 @@ def test_r_positive_leaves_the_predicted_offset():
 
 
 def test_wrong_sign_goes_to_a_limit_and_is_reported():
-    settings = paper(identify=False, c0=[-1e-3, 0, 0, 0, 0])
+    settings = paper(identify=False, initial_weights=[-1e-3, 0, 0, 0, 0])
     result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 2.0)))
     assert np.all((result.status & int(LawStatus.SIGN_VIOLATED)) != 0)
     assert np.all(result.command[10:] == 0.0)
 
 
 def test_run_records_consistent_signals():
-    loop = ClosedLoop(paper(order=2))
+    loop = ClosedLoop(paper(laguerre_order=2))
     result = loop.run(FirstOrderPlant(), steps((1e-3, 1.0)))
     assert result.weights.shape == (1000, 2)
     np.testing.assert_allclose(result.time[:2], [DT, 2 * DT])
@@ -123,7 +123,7 @@ def test_run_records_consistent_signals():
 
 
 def test_exponential_forgetting_and_squared_input_are_selectable():
-    for settings in (paper(algorithm='exponential', forgetting=0.99),
+    for settings in (paper(algorithm='exponential', forgetting_factor=0.99),
                      paper(model_input='squared')):
         result = ClosedLoop(settings).run(FirstOrderPlant(), steps((2e-3, 10.0)))
         assert abs(settled_error(result, 10_000)) < 1e-4 * 2e-3
@@ -167,7 +167,7 @@ def test_robust_profile_tracks_where_the_paper_loses_the_sign():
     lost = ClosedLoop(profile('paper')).run(FirstOrderPlant(**plant), reference)
     assert np.mean((lost.status & int(LawStatus.SIGN_VIOLATED)) != 0) > 0.5
     # robust, with the settings tune gives this plant (time to 63 %: 1 s; 1 mm/V)
-    robust = ClosedLoop(profile('robust', pole_time_constant=1.0, model_period=0.002,
+    robust = ClosedLoop(profile('robust', laguerre_time_constant=1.0, model_period=0.002,
                                 static_gain=1e-3)).run(FirstOrderPlant(**plant), reference)
     assert not np.any((robust.status & int(LawStatus.SIGN_VIOLATED)) != 0)
     for end in (10_000, 20_000, 30_000, 40_000):
@@ -179,9 +179,10 @@ def test_profiles_and_settings_are_checked():
     assert profile('robust') == LoopSettings()
     with pytest.raises(ValueError, match='profile'):
         profile('fast')
-    for bad, match in (({'pole': 0.9}, 'exactly one of pole'),
-                       ({'pole_time_constant': None}, 'exactly one of pole'),
-                       ({'c0': [1e-3, 0, 0, 0, 0]}, 'at most one of c0 and static_gain'),
+    for bad, match in (({'laguerre_pole': 0.9}, 'exactly one of laguerre_pole'),
+                       ({'laguerre_time_constant': None}, 'exactly one of laguerre_pole'),
+                       ({'initial_weights': [1e-3, 0, 0, 0, 0]},
+                        'at most one of initial_weights and static_gain'),
                        ({'static_gain': -1e-3}, 'right side'),
                        ({'projection': 'euclidean'}, 'projection'),
                        ({'projection_floor': 2.0}, 'floors'),
@@ -206,7 +207,8 @@ def test_rig_b_model_drifts_without_the_static_gain_floor_and_the_leak():
     tuned = ex.tuned_settings(rig)
     gains = {}
     for name, changes in (('robust', {}), ('bare', {'static_gain_floor': None, 'leakage': 0.0})):
-        loop = ClosedLoop(profile('robust', order=2, u_min=-3.0, **tuned, **changes))
+        loop = ClosedLoop(profile('robust', laguerre_order=2, voltage_min=-3.0, **tuned,
+                                  **changes))
         result = loop.run(ex.make_plant(spec, rig), ex.reference_of(spec))
         static = np.linalg.solve(np.eye(2) - loop.filter.A, loop.filter.B)
         gains[name] = result.weights @ static / tuned['static_gain']

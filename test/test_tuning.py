@@ -56,7 +56,7 @@ def test_config_files_hold_what_tune_recommends(rig):
     shared = yaml.safe_load((ROOT / 'config' / f'{rig}.yaml').read_text())['/**'][
         'ros__parameters']
     assert shared['control_profile'] == 'robust'
-    assert shared['laguerre_time_constant'] == recommendation.pole_time_constant
+    assert shared['laguerre_time_constant'] == recommendation.laguerre_time_constant
     assert shared['model_period'] == recommendation.model_period
     assert shared['static_gain'] == recommendation.static_gain
 
@@ -65,8 +65,8 @@ def test_rig_a_is_what_the_robust_defaults_are():
     from sma_laguerre_control.core.loop import LoopSettings
     _model, recommendation = tune_rig('single_wire')
     defaults = LoopSettings()
-    assert (defaults.pole_time_constant, defaults.model_period, defaults.static_gain) == (
-        recommendation.pole_time_constant, recommendation.model_period,
+    assert (defaults.laguerre_time_constant, defaults.model_period, defaults.static_gain) == (
+        recommendation.laguerre_time_constant, recommendation.model_period,
         recommendation.static_gain)
 
 

@@ -91,11 +91,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def model_settings(args: argparse.Namespace, order: int) -> LoopSettings:
     """Return the settings of the run's Laguerre model: the profile, with the options given."""
-    changes: dict = {'order': order, 'model_input': args.model_input}
+    changes: dict = {'laguerre_order': order, 'model_input': args.model_input}
     if args.pole is not None:
-        changes.update(pole=args.pole, pole_time_constant=None)
+        changes.update(laguerre_pole=args.pole, laguerre_time_constant=None)
     if args.pole_time_constant is not None:
-        changes.update(pole=None, pole_time_constant=args.pole_time_constant)
+        changes.update(laguerre_pole=None, laguerre_time_constant=args.pole_time_constant)
     if args.model_period is not None:
         changes['model_period'] = args.model_period or None
     return profile(args.profile, **changes)

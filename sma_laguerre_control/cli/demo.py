@@ -84,10 +84,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ValueError, ArithmeticError) as error:
             return cli.fail('demo', f'cannot tune {rig.path}: {error}')
         tuned = recommendation.settings()
-        model_args += ['--pole-time-constant', repr(tuned['pole_time_constant']),
+        model_args += ['--pole-time-constant', repr(tuned['laguerre_time_constant']),
                        '--model-period', repr(tuned['model_period'])]
         if rig.path.resolve() != load_rig(rig.kind).path.resolve():  # config/ has the shipped
-            shared.update(laguerre_time_constant=tuned['pole_time_constant'],
+            shared.update(laguerre_time_constant=tuned['laguerre_time_constant'],
                           model_period=tuned['model_period'], static_gain=tuned['static_gain'])
             print('demo: tuned for this rig: '
                   + ', '.join(f'{k} {v:g}' for k, v in tuned.items()))

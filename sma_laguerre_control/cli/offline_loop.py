@@ -20,7 +20,7 @@ from . import common as cli
 from .. import analysis
 from ..core.control import LawStatus, SATURATED, status_share
 from ..core.loop import (
-    ALGORITHMS, ClosedLoop, laguerre_pole, LoopResult, LoopSettings, profile, PROFILES)
+    ALGORITHMS, ClosedLoop, LoopResult, LoopSettings, model_pole, profile, PROFILES)
 from ..core.model_input import ModelInput
 from ..experiments.tuning import fit_step, recommend
 from ..plant import FirstOrderPlant
@@ -40,10 +40,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--profile', choices=tuple(PROFILES), default='robust',
                         help='controller profile; robust is tuned to the test plant by the '
                              'rules of tune (default: %(default)s)')
-    parser.add_argument('--order', type=int, default=defaults.order, help='N')
+    parser.add_argument('--order', type=int, default=defaults.laguerre_order, help='N')
     parser.add_argument('--pole', type=cli.finite, default=None,
                         help='Laguerre pole a (default: from the profile)')
-    parser.add_argument('--horizon', type=int, default=defaults.horizon,
+    parser.add_argument('--horizon', type=int, default=defaults.prediction_horizon,
                         help='Hp, model periods')
     parser.add_argument('--control-weight', type=cli.finite, default=defaults.control_weight,
                         help='r of eq. 21')
@@ -91,10 +91,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             model = fit_step(np.arange(voltage.size) * 1e-3, voltage, output, args.model_input)
             changes = recommend(model).settings()
         if args.pole is not None:
-            changes.update(pole=args.pole, pole_time_constant=None)
-        settings = profile(args.profile, order=args.order, horizon=args.horizon,
-                           control_weight=args.control_weight, algorithm=args.algorithm,
-                           forgetting=forgetting, model_input=args.model_input, **changes)
+            changes.update(laguerre_pole=args.pole, laguerre_time_constant=None)
+        settings = profile(args.profile, laguerre_order=args.order,
+                           prediction_horizon=args.horizon, control_weight=args.control_weight,
+                           algorithm=args.algorithm, forgetting_factor=forgetting,
+                           model_input=args.model_input, **changes)
         loop = ClosedLoop(settings)
         plant = FirstOrderPlant(noise_std=args.noise, seed=args.seed)
     except ValueError as error:
@@ -105,8 +106,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     result = loop.run(plant, reference)
     elapsed = time.perf_counter() - start
     print(f'offline closed loop: first-order test plant (1 mm/V, tau 1 s, noise {args.noise:g} m)'
-          f', {args.profile} profile: a={laguerre_pole(settings, loop.dt):.6g} at a model '
-          f'period of {loop.model.period:g} s, N={settings.order} Hp={settings.horizon} '
+          f', {args.profile} profile: a={model_pole(settings, loop.dt):.6g} at a model '
+          f'period of {loop.model.period:g} s, N={settings.laguerre_order} '
+          f'Hp={settings.prediction_horizon} '
           f'r={settings.control_weight:g} {settings.algorithm} lambda={forgetting:g} '
           f'input={settings.model_input}, 0..3 V, 1 kHz')
     print('\n'.join(report(result)))

@@ -74,10 +74,11 @@ LEVERS: dict[str, dict[str, Any]] = {
     'model period 1 ms (the sample period)': {'model_period': None},
     'the law at every sample (the model at 10 ms)': {'hold_command': False},
     'model period 20 ms': {'model_period': 0.02},
-    'pole a = 0.9 (not from the time constant)': {'pole': 0.9, 'pole_time_constant': None},
+    'pole a = 0.9 (not from the time constant)': {'laguerre_pole': 0.9,
+                                                  'laguerre_time_constant': None},
     "c0 = 1e-3 (the paper's, not the static-gain prior)": {'static_gain': None},
     "the study's tau 4 s and 4.4 mm/V on both rigs (not tune's)": {
-        'pole_time_constant': 4.0, 'static_gain': 4.4e-3},
+        'laguerre_time_constant': 4.0, 'static_gain': 4.4e-3},
 }
 """The robust profile with one measure taken away or changed at a time (``levers``)."""
 

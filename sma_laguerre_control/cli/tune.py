@@ -84,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f'{model.dead_time:.3f} s, time constant {model.time_constant:.3f} s (63 % after '
           f'{model.residence_time:.3f} s)')
     print('robust profile settings (config/<rig>.yaml, under /**):')
-    print(f'    laguerre_time_constant: {recommendation.pole_time_constant!r}   # s')
+    print(f'    laguerre_time_constant: {recommendation.laguerre_time_constant!r}   # s')
     print(f'    model_period: {recommendation.model_period!r}   # s')
     print(f'    static_gain: {recommendation.static_gain!r}   # {unit}')
     return 0

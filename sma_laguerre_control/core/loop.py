@@ -53,18 +53,20 @@ class LoopSettings:
     """
     Controller settings. The defaults are the robust profile; ``profile('paper')`` is Table 1.
 
-    Every field is a setting of the nodes too (README, "Parameters"). Exactly one of ``pole``
-    and ``pole_time_constant`` gives the Laguerre pole, and at most one of ``c0`` and
-    ``static_gain`` the initial weights. The rig-dependent defaults (``pole_time_constant``,
+    Every field but ``identify`` is a parameter of the nodes too, under the same name (README,
+    "Parameters"); the defaults here are the only ones (the nodes, config/ and the README take
+    theirs from here). Exactly one of ``laguerre_pole`` and ``laguerre_time_constant`` gives the
+    Laguerre pole, and at most one of ``initial_weights`` and ``static_gain`` the initial
+    weights. The rig-dependent defaults (``laguerre_time_constant``,
     ``model_period``, ``static_gain``) are what ``tune`` recommends for rig A; ``tune`` gives
     them for another rig.
     """
 
-    pole: float | None = None
-    """Laguerre pole a at the model period (the paper: 0.9); None: from pole_time_constant."""
-    pole_time_constant: float | None = 5.0
-    """The pole as a time constant tau, s: a = exp(-T_model / tau); None: use ``pole``."""
-    order: int = 5
+    laguerre_pole: float | None = None
+    """Laguerre pole a at the model period (the paper: 0.9); None: from the time constant."""
+    laguerre_time_constant: float | None = 5.0
+    """The pole as a time constant tau, s: a = exp(-T_model / tau); None: ``laguerre_pole``."""
+    laguerre_order: int = 5
     """Number of Laguerre filters N."""
     model_period: float | None = 0.01
     """Period of the Laguerre model, identifier and law, s (None: the sample period, the paper)."""
@@ -73,23 +75,23 @@ class LoopSettings:
     hold_command: bool = True
     """Compute the command at model ticks only and hold it in between; False: at every sample,
     from the latest measurement and the state of the last tick (measured: more chatter)."""
-    horizon: int = 3
+    prediction_horizon: int = 3
     """Prediction horizon Hp, in model periods."""
     control_weight: float = 0.0
     """r of eq. 21."""
-    u_min: float = 0.0
+    voltage_min: float = 0.0
     """Lower voltage limit, V."""
-    u_max: float = 3.0
+    voltage_max: float = 3.0
     """Upper voltage limit, V."""
     algorithm: str = 'directional'
     """'directional' (DF-RLS) or 'exponential'."""
-    forgetting: float = 0.5
+    forgetting_factor: float = 0.5
     """Forgetting factor lambda (the paper: 0.5 for DF-RLS, 0.99 for exponential)."""
     dead_zone: float = 1e-3
     """DF-RLS dead zone eta."""
-    p0: float = 1e5
+    initial_covariance: float = 1e5
     """P(0) = p0 I."""
-    c0: ArrayLike | None = None
+    initial_weights: ArrayLike | None = None
     """Initial weights (None: static_gain, else the identifier's documented default)."""
     static_gain: float | None = 1.4e-3
     """Prior static gain of the initial model, output per model input (m/V); None: c0."""
@@ -108,16 +110,16 @@ class LoopSettings:
     """'voltage' or 'squared'."""
     identify: bool = True
     """False freezes the weights at c0 (a fixed, possibly wrong, model)."""
-    error_bound: float | None = 0.01
+    identification_error_bound: float | None = 0.01
     """A-priori identification errors beyond this, m, never reach P and C (twice rig A's
     stroke: a model that far off, or such a sample, is not one to learn from); None: off (the
     paper: its loop at 1 kHz has a-priori errors beyond 1 cm while it learns)."""
 
 
 PROFILES: dict[str, dict[str, Any]] = {
-    'paper': {'pole': 0.9, 'pole_time_constant': None, 'model_period': None,
+    'paper': {'laguerre_pole': 0.9, 'laguerre_time_constant': None, 'model_period': None,
               'average_output': False, 'static_gain': None, 'projection': 'none',
-              'leakage': 0.0, 'error_bound': None},
+              'leakage': 0.0, 'identification_error_bound': None},
     'robust': {},
 }
 """
@@ -140,33 +142,33 @@ def profile(name: str, **overrides: Any) -> LoopSettings:
     return replace(LoopSettings(), **{**PROFILES[name], **overrides})
 
 
-def laguerre_pole(settings: LoopSettings, dt: float) -> float:
+def model_pole(settings: LoopSettings, dt: float) -> float:
     """Return the Laguerre pole a at the model period (from ``pole`` or its time constant)."""
-    if (settings.pole is None) == (settings.pole_time_constant is None):
-        raise ValueError('give exactly one of pole and pole_time_constant, got '
-                         f'{settings.pole!r} and {settings.pole_time_constant!r}')
-    if settings.pole is not None:
-        return float(settings.pole)
-    tau = settings.pole_time_constant
+    if (settings.laguerre_pole is None) == (settings.laguerre_time_constant is None):
+        raise ValueError('give exactly one of laguerre_pole and laguerre_time_constant, got '
+                         f'{settings.laguerre_pole!r} and {settings.laguerre_time_constant!r}')
+    if settings.laguerre_pole is not None:
+        return float(settings.laguerre_pole)
+    tau = settings.laguerre_time_constant
     if not math.isfinite(tau) or tau <= 0.0:
         raise ValueError(f'pole time constant must be a finite time > 0 s, got {tau!r}')
     period = samples_per_tick(dt, settings.model_period) * dt
     return math.exp(-period / tau)
 
 
-def initial_weights(settings: LoopSettings, dt: float) -> FloatArray:
+def prior_weights(settings: LoopSettings, dt: float) -> FloatArray:
     """Return the initial weights the settings give (static gain, c0, or the default c0)."""
-    if settings.c0 is not None and settings.static_gain is not None:
-        raise ValueError('give at most one of c0 and static_gain')
+    if settings.initial_weights is not None and settings.static_gain is not None:
+        raise ValueError('give at most one of initial_weights and static_gain')
     if settings.static_gain is not None:
-        return static_gain_weights(settings.static_gain, laguerre_pole(settings, dt),
-                                   settings.order)
-    if settings.c0 is None:
-        return default_weights(settings.order)
-    weights = np.array(settings.c0, dtype=float).reshape(-1)
-    if weights.shape != (settings.order,) or not np.all(np.isfinite(weights)):
-        raise ValueError(f'c0 (initial_weights) must be {settings.order} finite numbers, one per '
-                         f'Laguerre weight, got {list(settings.c0)!r}')
+        return static_gain_weights(settings.static_gain, model_pole(settings, dt),
+                                   settings.laguerre_order)
+    if settings.initial_weights is None:
+        return default_weights(settings.laguerre_order)
+    weights = np.array(settings.initial_weights, dtype=float).reshape(-1)
+    if weights.shape != (settings.laguerre_order,) or not np.all(np.isfinite(weights)):
+        raise ValueError(f'initial_weights (c0) must be {settings.laguerre_order} finite numbers, '
+                         f'one per Laguerre weight, got {list(settings.initial_weights)!r}')
     return weights
 
 
@@ -203,9 +205,9 @@ def sign_constraint(settings: LoopSettings, dt: float,
         if not math.isfinite(fraction) or not 0.0 < fraction <= 1.0:
             raise ValueError(f'projection floors must lie in (0, 1], got {fraction!r}')
     _check_gain_sign(settings.gain_sign)
-    a_matrix, b_vector = laguerre_matrices(laguerre_pole(settings, dt), settings.order)
-    sb, _ = horizon_matrices(a_matrix, b_vector, settings.horizon)
-    static = np.linalg.solve(np.eye(settings.order) - a_matrix, b_vector)
+    a_matrix, b_vector = laguerre_matrices(model_pole(settings, dt), settings.laguerre_order)
+    sb, _ = horizon_matrices(a_matrix, b_vector, settings.prediction_horizon)
+    static = np.linalg.solve(np.eye(settings.laguerre_order) - a_matrix, b_vector)
     normals = settings.gain_sign * np.vstack([sb, static])[:len(fractions)]
     priors = normals @ np.asarray(weights, dtype=float)
     for name, prior in zip(('Phi', 'static gain'), priors):
@@ -215,7 +217,7 @@ def sign_constraint(settings: LoopSettings, dt: float,
                 f'not of the plant gain sign {settings.gain_sign:+g}: the projection needs a '
                 'prior on the right side')
     floors = np.asarray(fractions) * priors
-    if settings.order == 1 and len(fractions) == 2:  # parallel: one constraint, the tighter
+    if settings.laguerre_order == 1 and len(fractions) == 2:  # parallel: one constraint
         return normals[:1], np.array([max(fractions) * priors[0]])
     return normals, floors
 
@@ -223,18 +225,19 @@ def sign_constraint(settings: LoopSettings, dt: float,
 def make_identifier(settings: LoopSettings,
                     dt: float = 1e-3) -> DirectionalForgettingRLS | ExponentialForgettingRLS:
     """Return the identifier that ``settings`` names, with its prior and constraint."""
-    c0 = initial_weights(settings, dt)
+    c0 = prior_weights(settings, dt)
     if settings.algorithm == 'directional':
         identifier: DirectionalForgettingRLS | ExponentialForgettingRLS = (
-            DirectionalForgettingRLS(settings.order, settings.forgetting, settings.dead_zone,
-                                     settings.p0, c0))
+            DirectionalForgettingRLS(settings.laguerre_order, settings.forgetting_factor,
+                                     settings.dead_zone, settings.initial_covariance, c0))
     elif settings.algorithm == 'exponential':
-        identifier = ExponentialForgettingRLS(settings.order, settings.forgetting, settings.p0,
-                                              c0)
+        identifier = ExponentialForgettingRLS(settings.laguerre_order, settings.forgetting_factor,
+                                              settings.initial_covariance, c0)
     else:
         raise ValueError(f'algorithm must be one of {ALGORITHMS}, got {settings.algorithm!r}')
     identifier.leakage = settings.leakage
-    identifier.error_bound = math.inf if settings.error_bound is None else settings.error_bound
+    bound = settings.identification_error_bound
+    identifier.error_bound = math.inf if bound is None else bound
     constraint = sign_constraint(settings, dt, identifier.weights)
     if constraint is not None:
         identifier.constrain(*constraint)
@@ -243,7 +246,7 @@ def make_identifier(settings: LoopSettings,
 
 def make_model(settings: LoopSettings, dt: float) -> ModelState:
     """Return the Laguerre state at the model period that ``settings`` give."""
-    laguerre = LaguerreFilter(laguerre_pole(settings, dt), settings.order)
+    laguerre = LaguerreFilter(model_pole(settings, dt), settings.laguerre_order)
     return ModelState(laguerre, settings.model_input, dt, settings.model_period,
                       settings.average_output)
 
@@ -251,8 +254,8 @@ def make_model(settings: LoopSettings, dt: float) -> ModelState:
 def make_law(settings: LoopSettings, model: ModelState,
              phi_min: float = DEFAULT_PHI_MIN) -> PredictiveLaw:
     """Return the predictive law of ``settings`` on the model's Laguerre network."""
-    return PredictiveLaw(model.filter.A, model.filter.B, settings.horizon,
-                         settings.control_weight, settings.u_min, settings.u_max,
+    return PredictiveLaw(model.filter.A, model.filter.B, settings.prediction_horizon,
+                         settings.control_weight, settings.voltage_min, settings.voltage_max,
                          model_input=model.model_input, phi_min=phi_min,
                          gain_sign=settings.gain_sign)
 
@@ -414,7 +417,7 @@ class ClosedLoop:
         """Run the loop against ``plant`` for one sample per entry of ``reference``."""
         ref = np.asarray(reference, dtype=float).reshape(-1)
         samples = ref.shape[0]
-        n = self.settings.order
+        n = self.settings.laguerre_order
         output = np.empty(samples)
         command = np.empty(samples)
         weights = np.empty((samples, n))

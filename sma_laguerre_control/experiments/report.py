@@ -310,8 +310,8 @@ def _profile_table(results: list[ex.Result]) -> list[str]:
     if not rigs:
         return []
     paper, robust = profile('paper'), profile('robust')
-    fields = ('pole', 'pole_time_constant', 'model_period', 'average_output', 'static_gain',
-              'projection', 'projection_floor', 'static_gain_floor', 'leakage')
+    fields = ('laguerre_pole', 'laguerre_time_constant', 'model_period', 'average_output',
+              'static_gain', 'projection', 'projection_floor', 'static_gain_floor', 'leakage')
     lines = ['## Profiles', '', '| setting | `paper` | `robust` |', '|---|---|---|']
     for name in fields:
         cells = [repr(getattr(p, name)) if p.projection != 'none' or 'floor' not in name

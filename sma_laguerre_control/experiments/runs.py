@@ -214,9 +214,10 @@ def run(spec: Spec) -> Result:
     else:
         r = spec.control_weight * (MM * MM if spec.output_unit == 'mm' else 1.0)
         tuned = tuned_settings(rig, spec.model_input) if spec.profile == 'robust' else {}
-        settings = profile(spec.profile, order=spec.order, horizon=spec.horizon,
-                           control_weight=r, u_min=u_min, u_max=u_max, algorithm=spec.algorithm,
-                           forgetting=spec.forgetting, model_input=spec.model_input,
+        settings = profile(spec.profile, laguerre_order=spec.order,
+                           prediction_horizon=spec.horizon, control_weight=r, voltage_min=u_min,
+                           voltage_max=u_max, algorithm=spec.algorithm,
+                           forgetting_factor=spec.forgetting, model_input=spec.model_input,
                            **{**tuned, **spec.settings})
         loop = ClosedLoop(settings, DT, sample_guard.for_rig(rig.kind))
         result = loop.run(plant, reference)

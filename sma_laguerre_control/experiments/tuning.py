@@ -69,7 +69,7 @@ class StepModel:
 class Recommendation:
     """The robust profile's rig-dependent settings (``LoopSettings`` fields)."""
 
-    pole_time_constant: float
+    laguerre_time_constant: float
     """s."""
     model_period: float
     """s, a whole number of sample periods."""
@@ -78,7 +78,7 @@ class Recommendation:
 
     def settings(self) -> dict[str, float]:
         """Return the LoopSettings fields."""
-        return {'pole_time_constant': self.pole_time_constant,
+        return {'laguerre_time_constant': self.laguerre_time_constant,
                 'model_period': self.model_period, 'static_gain': self.static_gain}
 
 
@@ -143,7 +143,8 @@ def recommend(model: StepModel, sample_period: float = 1e-3) -> Recommendation:
     preferred = max(m * 10.0 ** e for e in range(-6, 3) for m in (1.0, 2.0, 5.0)
                     if m * 10.0 ** e <= limit * (1.0 + 1e-9)) if limit >= 1e-6 else sample_period
     samples = max(int(math.floor(preferred / sample_period + 1e-9)), 1)
-    return Recommendation(pole_time_constant=tau, model_period=round(samples * sample_period, 9),
+    return Recommendation(laguerre_time_constant=tau,
+                          model_period=round(samples * sample_period, 9),
                           static_gain=_round(model.static_gain))
 
 

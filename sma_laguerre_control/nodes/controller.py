@@ -58,7 +58,7 @@ from ..contract import (
     COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds,
     unpack_weights, WEIGHTS)
 from ..core.control import DEFAULT_PHI_MIN, LawStatus
-from ..core.loop import act, initial_weights, make_front, make_law
+from ..core.loop import act, make_front, make_law, prior_weights
 from ..core.sample_guard import FAULT, GOOD
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + (
@@ -118,7 +118,7 @@ class ControllerNode(ParameterizedNode):
             self.model = self.front.model
             self.guard = self.front.guard
             self.law = make_law(self.settings, self.model, phi_min=v['phi_min'])
-            prior = initial_weights(self.settings, self._dt)
+            prior = prior_weights(self.settings, self._dt)
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
         self._reference_min, self._reference_max = v['reference_min'], v['reference_max']

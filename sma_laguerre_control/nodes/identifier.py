@@ -63,7 +63,7 @@ class IdentifierNode(ParameterizedNode):
             self.rls = make_identifier(self.settings, self._dt)
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
-        self._order = self.settings.order
+        self._order = self.settings.laguerre_order
         self.on_change['forgetting_factor'] = lambda value: setattr(self.rls, 'forgetting', value)
         self.on_change['leakage'] = lambda value: setattr(self.rls, 'leakage', value)
         self.on_change['prediction_horizon'] = self._set_horizon
@@ -93,7 +93,7 @@ class IdentifierNode(ParameterizedNode):
 
     def _set_horizon(self, value: int) -> None:
         """Keep Phi at this horizon (set it on the controller too: it is not followed)."""
-        settings = replace(self.settings, horizon=value)
+        settings = replace(self.settings, prediction_horizon=value)
         constraint = sign_constraint(settings, self._dt, self.rls.initial_weights)
         if constraint is not None:
             self.rls.constrain(*constraint)

@@ -16,11 +16,11 @@ reference_generator's ``profile`` is its reference profile.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
+from dataclasses import fields, replace
 from typing import Any
 
 from .parameters import Param, SHARED
-from ..core.loop import ALGORITHMS, laguerre_pole, LoopSettings, profile, PROFILES, PROJECTIONS
+from ..core.loop import ALGORITHMS, LoopSettings, model_pole, profile, PROFILES, PROJECTIONS
 from ..core.model_input import ModelInput
 from ..core.sample_guard import GuardSettings
 
@@ -29,19 +29,8 @@ CONTROL_PROFILE = Param('control_profile', 'robust',
                         'literally); the defaults of the parameters below',
                         choices=tuple(PROFILES), read_only=True)
 
-FIELDS = {
-    'laguerre_pole': 'pole', 'laguerre_time_constant': 'pole_time_constant',
-    'laguerre_order': 'order', 'model_period': 'model_period',
-    'average_output': 'average_output', 'model_input': 'model_input',
-    'prediction_horizon': 'horizon', 'gain_sign': 'gain_sign', 'static_gain': 'static_gain',
-    'initial_weights': 'c0', 'algorithm': 'algorithm', 'forgetting_factor': 'forgetting',
-    'dead_zone': 'dead_zone', 'initial_covariance': 'p0', 'projection': 'projection',
-    'projection_floor': 'projection_floor', 'static_gain_floor': 'static_gain_floor',
-    'leakage': 'leakage', 'control_weight': 'control_weight', 'voltage_min': 'u_min',
-    'voltage_max': 'u_max', 'hold_command': 'hold_command',
-    'identification_error_bound': 'error_bound',
-}
-"""ROS parameter name -> ``LoopSettings`` field."""
+SETTINGS = tuple(f.name for f in fields(LoopSettings) if f.name != 'identify')
+"""The ``LoopSettings`` fields that are ROS parameters, under the same names."""
 UNSET = {'laguerre_time_constant': 0.0, 'model_period': 0.0, 'static_gain': 0.0,
          'initial_weights': [0.0], 'laguerre_pole': 0.9, 'identification_error_bound': 0.0}
 """The ROS value that stands for None (for laguerre_pole: the paper's 0.9, unused then)."""
@@ -125,8 +114,9 @@ def guard_settings(values: Mapping[str, Any]) -> GuardSettings:
 
 def describe(profile_name: str, settings: LoopSettings, period: float, dt: float) -> str:
     """Return the start-up log line of a node that holds the model (identifier, controller)."""
-    return (f'{profile_name} profile: pole {laguerre_pole(settings, dt):.6g} at a model period '
-            f'of {period:g} s, N = {settings.order}, Hp = {settings.horizon} model periods, '
+    return (f'{profile_name} profile: pole {model_pole(settings, dt):.6g} at a model period '
+            f'of {period:g} s, N = {settings.laguerre_order}, Hp = {settings.prediction_horizon} '
+            'model periods, '
             f'projection {settings.projection}, leakage {settings.leakage:g}')
 
 
@@ -140,9 +130,9 @@ def to_ros(name: str, value: Any) -> Any:
 
 
 def profile_defaults(name: str) -> dict[str, Any]:
-    """Return {parameter: default} of a profile, for the parameters of FIELDS."""
+    """Return {parameter: default} of a profile, for the parameters of SETTINGS."""
     settings = profile(name)
-    return {param: to_ros(param, getattr(settings, field)) for param, field in FIELDS.items()}
+    return {param: to_ros(param, getattr(settings, param)) for param in SETTINGS}
 
 
 def with_defaults(params: Sequence[Param], defaults: Mapping[str, Any]) -> tuple[Param, ...]:
@@ -160,21 +150,21 @@ def loop_settings(values: Mapping[str, Any]) -> LoopSettings:
     """
     base = profile(values.get('control_profile', 'robust'))
     changes: dict[str, Any] = {}
-    for param, field in FIELDS.items():
-        if param not in values:
+    for name in SETTINGS:
+        if name not in values:
             continue
-        value = values[param]
-        if param == 'initial_weights':
+        value = values[name]
+        if name == 'initial_weights':
             value = [float(v) for v in value]
-        if param in UNSET and param != 'laguerre_pole' and value == UNSET[param]:
+        if name in UNSET and name != 'laguerre_pole' and value == UNSET[name]:
             value = None
-        changes[field] = value
-    if changes.get('pole_time_constant', base.pole_time_constant) is not None:
-        changes['pole'] = None
-    elif changes.get('pole') is None:
-        changes['pole'] = UNSET['laguerre_pole']
+        changes[name] = value
+    if changes.get('laguerre_time_constant', base.laguerre_time_constant) is not None:
+        changes['laguerre_pole'] = None
+    elif changes.get('laguerre_pole') is None:
+        changes['laguerre_pole'] = UNSET['laguerre_pole']
     if changes.get('static_gain', base.static_gain) is not None:
-        changes['c0'] = None
+        changes['initial_weights'] = None
     if changes.get('gain_sign', base.gain_sign) not in (1.0, -1.0):
         raise ValueError(f'gain_sign must be +1.0 or -1.0 (the sign of the plant gain), got '
                          f'{changes["gain_sign"]!r}')
