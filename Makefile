@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 # ROS traffic stays on this machine and on a domain of its own (see README, "Isolation").
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42}
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test check lint bench venv clean
 
 RIG ?= single_wire
 PROFILE ?= robust
@@ -19,6 +19,14 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(ROS_ENV) $(BIN)/python -m pytest
+
+# The fast subset for contributors: unit tests, no DDS, no colcon, no sweeps, no long
+# simulations (CONTRIBUTING.md); `make lint` runs flake8, pep257 and mypy alone.
+check: $(STAMP)
+	$(ROS_ENV) $(BIN)/python -m pytest -m 'not integration and not slow and not linter' -q
+
+lint: $(STAMP)
+	$(BIN)/python -m pytest -m linter -q
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_core.py

@@ -14,8 +14,9 @@ SCRIPT = """
 import sys
 from sma_laguerre_control.experiments import runs as ex
 from sma_laguerre_control.cli.sweep import RIG_B_SHAPE
-runs = [('A N=5 Hp=3', {}), ('A N=5 Hp=30', {'horizon': 30}),
-        ('B N=2 Hp=3', {'rig': 'antagonistic', 'order': 2, **RIG_B_SHAPE})]
+runs = [('A N=5 Hp=3', {}), ('A N=5 Hp=30', {'settings': {'prediction_horizon': 30}}),
+        ('B N=2 Hp=3', {'rig': 'antagonistic', 'settings': {'laguerre_order': 2},
+                        **RIG_B_SHAPE})]
 for prof in ('paper', 'robust'):
     for label, kw in runs:
         m = ex.run(ex.Spec('blas', label, profile=prof, **kw)).means

@@ -3,52 +3,86 @@
 # this file: --ros-args --params-file antagonistic.yaml --params-file paper.yaml
 /**:
   ros__parameters:
+    # robust (the default: README, "Profiles") or paper (the article literally); the defaults of
+    # the controller settings (paper, robust; read-only)
     control_profile: robust
+    # sample rate (paper: 1 kHz) (Hz; 1 .. 10000; read-only)
     sample_rate: 1000.0
+    # realtime: wall clock; lockstep: simulated time on /clock, one sample at a time (realtime,
+    # lockstep; read-only)
     time_mode: realtime
+    # number of Laguerre filters N (paper: 2 or 5) (1 .. 20; read-only)
     laguerre_order: 2           # the paper's Fig. 14 uses a second-order filter
-    prediction_horizon: 3       # model periods
+    # Hp, in model periods (paper: 3, 15, 30 samples) (1 .. 10000; may change while running)
+    prediction_horizon: 3
+    # model input: voltage, or signed squared voltage (voltage, squared; read-only)
     model_input: voltage
-    # Rig-dependent, from `tune --rig antagonistic` (an open-loop 3 V step on the right wire):
-    laguerre_time_constant: 7.7   # s
-    model_period: 0.01            # s
-    static_gain: 0.00054          # m/V
-    # Sample guard (identifier and controller alike): the rig's physical range, m.
-    measurement_min: -0.003
-    measurement_max: 0.003
+    # Laguerre pole as a time constant tau: a = exp(-model period / tau); 0: use laguerre_pole (s;
+    # 0 .. 10000; read-only)
+    laguerre_time_constant: 7.7  # from `tune --rig antagonistic` (3 V on the right wire)
+    # period of the Laguerre model, identifier and law, a whole number of sample periods; 0: the
+    # sample period (s; 0 .. 10; read-only)
+    model_period: 0.01          # from `tune --rig antagonistic`
+    # static gain of the initial model (tune gives it; m/V^2 for the squared model input); 0:
+    # initial_weights (m/V; -1 .. 1; read-only)
+    static_gain: 0.00054        # from `tune --rig antagonistic`
+    # sample guard: lowest physical measurement (rig B: -0.003) (m; -1 .. 1; read-only)
+    measurement_min: -0.003     # the rig's physical range
+    # sample guard: highest physical measurement (rig B: 0.003) (m; -1 .. 1; read-only)
+    measurement_max: 0.003      # the rig's physical range
 
 plant:
   ros__parameters:
+    # rig A (single_wire) or rig B (antagonistic), or a rig file path (read-only)
     rig: antagonistic           # sim/rigs/antagonistic.yaml
+    # simulation (hardware drivers: not implemented yet) (simulation; read-only)
     backend: simulation
+    # seed of the sensor noise (0 .. 2147483647; read-only)
     seed: 0
 
 identifier:
   ros__parameters:
+    # directional (DF-RLS, the paper) or exponential forgetting (directional, exponential;
+    # read-only)
     algorithm: directional
+    # lambda (paper: 0.5 for DF-RLS, 0.99 for exponential) (0.01 .. 1; may change while running)
     forgetting_factor: 0.5
+    # DF-RLS dead zone eta on the regressor norm (paper: 1e-3) (0 .. 1000; may change while
+    # running)
     dead_zone: 0.001
+    # P(0) = p0 I (paper: 1e5) (1e-06 .. 1e+12; read-only)
     initial_covariance: 100000.0
 
 controller:
   ros__parameters:
+    # r of eq. 21 (paper: 0, 1e-4, 1e-2) (0 .. 1e+06; may change while running)
     control_weight: 0.0
-    voltage_min: -3.0           # V: negative heats the left wire
-    voltage_max: 3.0            # V: positive heats the right wire
-    reference_min: -0.002       # m
-    reference_max: 0.002        # m
+    # lower command limit (rig B: -3) (V; -48 .. 48; may change while running)
+    voltage_min: -3.0           # negative heats the left wire
+    # upper command limit (V; -48 .. 48; may change while running)
+    voltage_max: 3.0            # positive heats the right wire
+    # lowest accepted reference (m; -1 .. 1; may change while running)
+    reference_min: -0.002
+    # highest accepted reference (m; -1 .. 1; may change while running)
+    reference_max: 0.002
+    # watchdog: wall time without measurements (s; 0.01 .. 60; may change while running)
     measurement_timeout: 0.5
 
 antagonistic_split:
   ros__parameters:
-    voltage_max: 3.0
+    # highest voltage sent to either wire (V; 0 .. 48; may change while running)
+    voltage_max: 3.0            # positive heats the right wire
 
 reference_generator:
   ros__parameters:
+    # reference profile in sim/references, or a path (read-only)
     profile: variable_steps     # scaled and shifted so that both wires work (paper 4.8)
+    # reference = scale * profile + offset (-100 .. 100; read-only)
     scale: 0.5
+    # reference = scale * profile + offset (m; -0.1 .. 0.1; read-only)
     offset: -0.00095
 
 recorder:
   ros__parameters:
+    # mcap or sqlite3 (mcap, sqlite3; read-only)
     storage: mcap

@@ -5,7 +5,15 @@
 # paper profile's own defaults apply.
 /**:
   ros__parameters:
+    # robust (the default: README, "Profiles") or paper (the article literally); the defaults of
+    # the controller settings (paper, robust; read-only)
     control_profile: paper
-    laguerre_time_constant: 0.0   # use laguerre_pole (0.9)
-    model_period: 0.0             # the sample period
-    static_gain: 0.0              # use initial_weights (the paper's c0)
+    # Laguerre pole as a time constant tau: a = exp(-model period / tau); 0: use laguerre_pole (s;
+    # 0 .. 10000; read-only)
+    laguerre_time_constant: 0.0  # not set: laguerre_pole (0.9)
+    # period of the Laguerre model, identifier and law, a whole number of sample periods; 0: the
+    # sample period (s; 0 .. 10; read-only)
+    model_period: 0.0           # not set: the sample period
+    # static gain of the initial model (tune gives it; m/V^2 for the squared model input); 0:
+    # initial_weights (m/V; -1 .. 1; read-only)
+    static_gain: 0.0            # not set: initial_weights (the paper's c0)

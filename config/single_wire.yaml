@@ -5,46 +5,77 @@
 #   --ros-args --params-file single_wire.yaml --params-file paper.yaml
 /**:
   ros__parameters:
-    control_profile: robust     # 'robust' or 'paper'
-    sample_rate: 1000.0         # Hz (paper: 1 kHz)
-    time_mode: realtime         # 'realtime' or 'lockstep' (make demo uses lockstep)
-    laguerre_order: 5           # N
-    prediction_horizon: 3       # Hp, model periods
-    model_input: voltage        # 'voltage' or 'squared'
-    # Rig-dependent, from `tune --rig single_wire` (an open-loop 3 V step of the rig):
-    laguerre_time_constant: 5.0   # s: dead time + time constant of the step
-    model_period: 0.01            # s
-    static_gain: 0.0014           # m/V: the step's stroke per volt
-    # Sample guard (identifier and controller alike): the rig's physical range, m.
-    measurement_min: -0.001
-    measurement_max: 0.006
+    # robust (the default: README, "Profiles") or paper (the article literally); the defaults of
+    # the controller settings (paper, robust; read-only)
+    control_profile: robust
+    # sample rate (paper: 1 kHz) (Hz; 1 .. 10000; read-only)
+    sample_rate: 1000.0
+    # realtime: wall clock; lockstep: simulated time on /clock, one sample at a time (realtime,
+    # lockstep; read-only)
+    time_mode: realtime         # make demo runs lockstep
+    # number of Laguerre filters N (paper: 2 or 5) (1 .. 20; read-only)
+    laguerre_order: 5
+    # Hp, in model periods (paper: 3, 15, 30 samples) (1 .. 10000; may change while running)
+    prediction_horizon: 3
+    # model input: voltage, or signed squared voltage (voltage, squared; read-only)
+    model_input: voltage
+    # Laguerre pole as a time constant tau: a = exp(-model period / tau); 0: use laguerre_pole (s;
+    # 0 .. 10000; read-only)
+    laguerre_time_constant: 5.0  # from `tune --rig single_wire` (a 3 V step)
+    # period of the Laguerre model, identifier and law, a whole number of sample periods; 0: the
+    # sample period (s; 0 .. 10; read-only)
+    model_period: 0.01          # from `tune --rig single_wire`
+    # static gain of the initial model (tune gives it; m/V^2 for the squared model input); 0:
+    # initial_weights (m/V; -1 .. 1; read-only)
+    static_gain: 0.0014         # from `tune --rig single_wire`: the step's stroke per volt
+    # sample guard: lowest physical measurement (rig B: -0.003) (m; -1 .. 1; read-only)
+    measurement_min: -0.001     # the rig's physical range
+    # sample guard: highest physical measurement (rig B: 0.003) (m; -1 .. 1; read-only)
+    measurement_max: 0.006      # the rig's physical range
 
 plant:
   ros__parameters:
+    # rig A (single_wire) or rig B (antagonistic), or a rig file path (read-only)
     rig: single_wire            # sim/rigs/single_wire.yaml
+    # simulation (hardware drivers: not implemented yet) (simulation; read-only)
     backend: simulation
+    # seed of the sensor noise (0 .. 2147483647; read-only)
     seed: 0
 
 identifier:
   ros__parameters:
-    algorithm: directional      # DF-RLS; 'exponential' for the section 4.7 comparison
-    forgetting_factor: 0.5      # lambda (Table 1)
-    dead_zone: 0.001            # eta (Table 1)
-    initial_covariance: 100000.0  # P(0) = 1e5 I (Table 1)
+    # directional (DF-RLS, the paper) or exponential forgetting (directional, exponential;
+    # read-only)
+    algorithm: directional      # 'exponential' for the section 4.7 comparison
+    # lambda (paper: 0.5 for DF-RLS, 0.99 for exponential) (0.01 .. 1; may change while running)
+    forgetting_factor: 0.5      # Table 1
+    # DF-RLS dead zone eta on the regressor norm (paper: 1e-3) (0 .. 1000; may change while
+    # running)
+    dead_zone: 0.001            # Table 1
+    # P(0) = p0 I (paper: 1e5) (1e-06 .. 1e+12; read-only)
+    initial_covariance: 100000.0  # Table 1
 
 controller:
   ros__parameters:
-    control_weight: 0.0         # r
-    voltage_min: 0.0            # V
-    voltage_max: 3.0            # V
-    reference_min: 0.0          # m
-    reference_max: 0.0055       # m: the stroke
-    measurement_timeout: 0.5    # s
+    # r of eq. 21 (paper: 0, 1e-4, 1e-2) (0 .. 1e+06; may change while running)
+    control_weight: 0.0
+    # lower command limit (rig B: -3) (V; -48 .. 48; may change while running)
+    voltage_min: 0.0
+    # upper command limit (V; -48 .. 48; may change while running)
+    voltage_max: 3.0
+    # lowest accepted reference (m; -1 .. 1; may change while running)
+    reference_min: 0.0
+    # highest accepted reference (m; -1 .. 1; may change while running)
+    reference_max: 0.0055       # the stroke
+    # watchdog: wall time without measurements (s; 0.01 .. 60; may change while running)
+    measurement_timeout: 0.5
 
 reference_generator:
   ros__parameters:
+    # reference profile in sim/references, or a path (read-only)
     profile: variable_steps     # sim/references/variable_steps.yaml
 
 recorder:
   ros__parameters:
+    # mcap or sqlite3 (mcap, sqlite3; read-only)
     storage: mcap

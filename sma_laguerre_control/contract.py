@@ -26,7 +26,7 @@ Stamps are builtin_interfaces/Time; the model ticks count integer nanoseconds
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 import math
 from typing import Any, Protocol
 
@@ -101,7 +101,7 @@ def weights_data(order: int) -> list[float]:
     return [0.0] * (WEIGHTS_OFFSET + order)
 
 
-def pack_weights(data: list[float], weights: Sequence[float]) -> None:
+def pack_weights(data: list[float], weights: Iterable[float]) -> None:
     """Write the weights into a message's data, in place (no allocation at 1 kHz)."""
     for i, c in enumerate(weights):
         data[WEIGHTS_OFFSET + i] = c

@@ -10,6 +10,9 @@ import pytest
 
 from test_packaging import console_script, executables
 
+pytestmark = pytest.mark.integration
+"""colcon builds of the package in a temporary workspace."""
+
 ROOT = Path(__file__).resolve().parents[1]
 IGNORE = shutil.ignore_patterns('.venv', '.git', '__pycache__', '*.egg-info', 'build',
                                 'install', 'log', 'runs', '.pytest_cache')

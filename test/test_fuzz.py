@@ -20,6 +20,9 @@ from sma_laguerre_control.cli import (
 from sma_laguerre_control.cli.common import load_rig
 from sma_laguerre_control.scenario.files import ScenarioError
 
+pytestmark = pytest.mark.integration
+"""Every command-line tool over damaged input, many runs."""
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 RIG = Path(__file__).resolve().parents[1] / 'sim' / 'rigs' / 'single_wire.yaml'
 

@@ -35,6 +35,7 @@ def test_paper_defaults_reach_a_step_without_steady_state_error():
 
 
 # Wrong models that still meet the paper's conditions: 5x and 10x the gain, another shape.
+@pytest.mark.slow
 @pytest.mark.parametrize('c0', [[5e-3, 0, 0, 0, 0], [1e-2, 0, 0, 0, 0],
                                 [3e-4, 2e-4, 1e-4, 5e-5, 0]])
 def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
@@ -44,6 +45,7 @@ def test_wrong_fixed_model_still_has_no_steady_state_error(c0):
         assert abs(settled_error(result, end)) < 1e-6 * 1e-3, end
 
 
+@pytest.mark.slow
 def test_model_that_breaks_the_stability_condition_cycles_within_the_limits():
     """Section 3.3: for this model Hp = 3 is too short (eq. 25 has |z| > 1)."""
     c0 = np.array([2e-4, -1e-4, 3e-4, 0, 1e-4])
@@ -160,6 +162,7 @@ def test_robust_profile_holds_the_command_between_model_ticks():
     assert changes.size > 10 and np.all(changes % 10 == 0)  # ticks at samples 0, 10, 20, ...
 
 
+@pytest.mark.slow
 def test_robust_profile_tracks_where_the_paper_loses_the_sign():
     """The test plant's downward steps: the paper's Hp = 3 loses condition 45 (README)."""
     reference = steps((2e-3, 10.0), (1e-3, 10.0), (2.5e-3, 10.0), (0.5e-3, 10.0))
@@ -191,6 +194,7 @@ def test_profiles_and_settings_are_checked():
             ClosedLoop(profile('robust', **bad))
 
 
+@pytest.mark.slow
 def test_rig_b_model_drifts_without_the_static_gain_floor_and_the_leak():
     """
     Rig B held near rest: the regressor carries no information and the weights drift.
@@ -201,8 +205,8 @@ def test_rig_b_model_drifts_without_the_static_gain_floor_and_the_leak():
     """
     from sma_laguerre_control.experiments import runs as ex
     from sma_laguerre_control.cli.sweep import RIG_B_SHAPE
-    spec = ex.Spec('drift', 'B N=2', rig='antagonistic', order=2, seed=1, duration=40.0,
-                   **RIG_B_SHAPE)
+    spec = ex.Spec('drift', 'B N=2', rig='antagonistic', settings={'laguerre_order': 2}, seed=1,
+                   duration=40.0, **RIG_B_SHAPE)
     rig = ex.load_rig('antagonistic')
     tuned = ex.tuned_settings(rig)
     gains = {}

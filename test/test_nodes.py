@@ -24,6 +24,9 @@ from sma_laguerre_control.cli import analyze
 from sma_laguerre_control.nodes.graph import executable, Graph, isolated_environment
 from std_msgs.msg import Float64
 
+pytestmark = [pytest.mark.integration, pytest.mark.ros]
+"""Nodes as processes over DDS: minutes (not in make check)."""
+
 assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'  # conftest.py sets it
 
 

@@ -21,6 +21,7 @@ def figures():
     return ch.figures()
 
 
+@pytest.mark.slow
 def test_rig_a_at_3v_draws_about_0_4_a_and_strokes_about_4_2_mm(figures):
     assert 0.3 <= figures.current_at_3v <= 0.5
     assert 3.8e-3 <= figures.stroke_at_3v <= 5.5e-3
@@ -40,23 +41,28 @@ def test_stroke_saturates():
     assert rig.austenite_fraction == 1.0
 
 
+@pytest.mark.slow
 def test_cooling_to_ten_percent_takes_10_to_40_s(figures):
     assert 10.0 <= figures.cooling_time_to_10_percent <= 40.0
 
 
+@pytest.mark.slow
 def test_hysteresis_from_above_is_larger_than_from_below(figures):
     assert figures.from_above > figures.from_below + 0.5e-3
 
 
+@pytest.mark.slow
 def test_return_point_memory(figures):
     assert figures.return_point_error < 0.02
 
 
+@pytest.mark.slow
 def test_breeze_lowers_stroke_without_making_the_rig_useless(figures):
     assert figures.stroke_in_breeze < 0.9 * figures.stroke_at_3v
     assert figures.stroke_in_breeze > 0.3 * figures.stroke_at_3v
 
 
+@pytest.mark.slow
 def test_rig_b_moves_both_ways_and_its_loop_is_pinched_with_a_bias(figures):
     assert figures.pair_right > 1e-3
     assert figures.pair_left < -1e-3

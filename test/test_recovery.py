@@ -24,6 +24,9 @@ from sma_laguerre_control.nodes.graph import Graph
 from sma_laguerre_control.nodes.recorder import flush_storage, header_stamp, HISTORY_DEPTH
 from std_msgs.msg import Header
 
+pytestmark = pytest.mark.integration
+"""Real SIGKILLs of the recorder and bags cut at many offsets: tens of seconds."""
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,

@@ -11,6 +11,9 @@ import pytest
 from sma_laguerre_control.cli import sweep
 from sma_laguerre_control.experiments import runs as ex
 
+pytestmark = [pytest.mark.integration, pytest.mark.sweep]
+"""Reruns of the committed results."""
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

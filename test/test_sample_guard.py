@@ -98,6 +98,7 @@ class Faulty:
 REFERENCE = np.repeat([2e-3, 1e-3], 30_000)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name, tolerance', [('paper', 2.0), ('robust', 0.1)])
 def test_one_glitched_sample_changes_next_to_nothing(name, tolerance):
     """

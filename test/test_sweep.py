@@ -7,6 +7,9 @@ import pytest
 from sma_laguerre_control.cli import sweep
 from sma_laguerre_control.experiments.runs import Spec
 
+pytestmark = [pytest.mark.integration, pytest.mark.sweep]
+"""Short sweeps of the experiments."""
+
 
 def test_short_sweep_writes_report_and_json(tmp_path, capsys):
     report = tmp_path / 'docs' / 'results.md'
@@ -16,10 +19,11 @@ def test_short_sweep_writes_report_and_json(tmp_path, capsys):
     entries = json.loads((tmp_path / 'runs.json').read_text())
     assert len(entries) == 2 * 15 + 3  # both profiles: 9 SI runs, 6 with r in mm; PI, adaptive
     for entry in entries:
-        assert {'horizon', 'control_weight', 'order', 'algorithm', 'MO', 'MST', 'MSSE', 'MOS',
-                'unstable', 'rig', 'profile', 'seed', 'saturated_share', 'sign_violated_share',
-                'projections', 'switches_per_second', 'command_std'} <= set(entry)
-    table2 = {(e['profile'], e['horizon'], e['control_weight'], e['output_unit']): e
+        assert {'prediction_horizon', 'control_weight', 'laguerre_order', 'algorithm', 'MO',
+                'MST', 'MSSE', 'MOS', 'unstable', 'rig', 'profile', 'seed', 'saturated_share',
+                'sign_violated_share', 'projections', 'switches_per_second',
+                'command_std'} <= set(entry)
+    table2 = {(e['profile'], e['prediction_horizon'], e['control_weight'], e['output_unit']): e
               for e in entries if e['experiment'] == 'table2'}
     for prof in ('paper', 'robust'):
         assert set(table2) >= {(prof, h, r, 'm') for h in (3, 15, 30) for r in (1e-2, 1e-4, 0.0)}
@@ -42,7 +46,9 @@ def test_the_robustness_grid_and_the_levers_are_the_issues():
     labels = {r.label for r in runs}
     assert {'A N=5 Hp=3', 'A N=2 Hp=30', 'A N=5 Hp=3 exp', 'B N=2 Hp=3'} <= labels
     exp = next(r for r in runs if r.label == 'A N=2 Hp=3 exp')
-    assert (exp.algorithm, exp.forgetting) == ('exponential', 0.99)
+    settings = exp.loop_settings()
+    assert (settings.algorithm, settings.forgetting_factor) == ('exponential', 0.99)
+    assert settings.laguerre_order == 2
     levers = sweep.specs('levers')
     assert len(levers) == 10 * len(sweep.LEVERS)
     assert {r.profile for r in levers} == {'robust'}

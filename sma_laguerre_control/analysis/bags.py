@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -165,19 +166,21 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
             for connection, stamp, raw in reader.messages(connections=wanted):
                 key = key_of[connection.topic]
                 try:
-                    m = reader.deserialize(raw, connection.msgtype)
+                    m: Any = reader.deserialize(raw, connection.msgtype)
                     if key in ('reference_stamped', 'measurement'):
                         if not len(m.position):
                             raise ValueError('no position')
-                        ns = stamp_nanoseconds(m.header.stamp)
-                        row: tuple = (ns, float(m.position[0]))
+                        sample_ns = stamp_nanoseconds(m.header.stamp)
+                        row: tuple = (sample_ns, float(m.position[0]))
                         if key == 'measurement':
                             row += (float(m.effort[0]) if len(m.effort) else math.nan,)
                     elif key == 'weights':
                         offset = m.layout.data_offset
-                        time, values = unpack_weights(offset, [float(x) for x in m.data])
+                        sample_time, weight_values = unpack_weights(
+                            offset, [float(x) for x in m.data])
                         stamped = offset >= WEIGHTS_OFFSET
-                        row = ([time if stamped else stamp * 1e-9, *values], stamped)
+                        row = ([sample_time if stamped else stamp * 1e-9, *weight_values],
+                               stamped)
                     else:
                         row = (stamp * 1e-9, float(m.data))
                 except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
@@ -236,8 +239,8 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
             ref = r[np.clip(index, 0, None), 1]  # before the first message: the first value
     cmd_t = cmd = None
     if series['command']:
-        c = np.array(series['command'], dtype=float)
-        cmd_t, cmd = c[:, 0], c[:, 1]
+        commands = np.array(series['command'], dtype=float)
+        cmd_t, cmd = commands[:, 0], commands[:, 1]
     w_t = w = None
     if series['weights']:
         rows = series['weights']

@@ -34,6 +34,7 @@ from collections.abc import Sequence
 import json
 from pathlib import Path
 import sys
+from typing import Any, cast
 
 import numpy as np
 
@@ -112,7 +113,9 @@ def identification_error(signals: analysis.BagSignals, settings: LoopSettings,
     if signals.weights is None or not np.all(np.isfinite(signals.applied)):
         return None
     model = make_model(settings, dt)
-    index = np.searchsorted(signals.weights_time, signals.time, side='left') - 1
+    # weights_time is there with the weights (read_bag sets both or neither)
+    index = np.searchsorted(cast(np.ndarray, signals.weights_time), signals.time,
+                            side='left') - 1
     error = np.full(signals.time.shape, np.nan)
     stamps = np.round(signals.time * 1e9).astype(np.int64)
     for k, (u, y) in enumerate(zip(signals.applied, signals.output)):
@@ -155,7 +158,8 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
     figure, axis = plt.subplots(figsize=(10, 3.5))
     if signals.command is not None:
         cs = max(signals.command.size // 20000, 1)
-        axis.plot(signals.command_time[::cs], signals.command[::cs], lw=0.4)
+        command_time = cast(np.ndarray, signals.command_time)  # there with the command
+        axis.plot(command_time[::cs], signals.command[::cs], lw=0.4)
     else:
         axis.plot(t, signals.applied[::stride], lw=0.4)
     axis.set(xlabel='time (s)', ylabel='voltage (V)', title='control signal')
@@ -165,8 +169,8 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
         figure, axis = plt.subplots(figsize=(10, 3.5))
         ws = max(signals.weights.shape[0] // 20000, 1)
         for i in range(signals.weights.shape[1]):
-            axis.plot(signals.weights_time[::ws], signals.weights[::ws, i], lw=0.7,
-                      label=f'c{i}')
+            axis.plot(cast(np.ndarray, signals.weights_time)[::ws], signals.weights[::ws, i],
+                      lw=0.7, label=f'c{i}')
         axis.set(xlabel='time (s)', ylabel='weight', title='identified Laguerre weights')
         axis.legend(ncol=5)
         axis.grid(alpha=0.3)
@@ -242,14 +246,15 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
     if error is not None and np.isfinite(error).any():
         print(f'identification error: mean {np.nanmean(error):.3e} m, '
               f'variance {np.nanvar(error):.3e} m^2')
-    result = None
+    result: dict[str, Any] | None = None
     if problem is None:
-        rows = analysis.steps(signals.time, signals.reference, signals.output, args.band,
+        reference = cast(np.ndarray, signals.reference)  # no problem: there is a reference
+        rows = analysis.steps(signals.time, reference, signals.output, args.band,
                               args.smoothing)
         print(analysis.table(rows))
         low, high = args.limits or ((-3.0, 3.0) if np.nanmin(signals.applied) < 0.0
                                     else (0.0, 3.0))
-        chatter = analysis.chatter(signals.time, signals.reference, signals.applied, low, high)
+        chatter = analysis.chatter(signals.time, reference, signals.applied, low, high)
         print(f'chatter: {chatter.switches_per_second:.1f} switches between {low:g} and '
               f'{high:g} V per second, command std {chatter.command_std:.3f} V in the second '
               f'halves of the steps, {100 * chatter.at_limit_share:.1f} % of the samples at a '

@@ -21,6 +21,7 @@ import os
 from pathlib import Path
 import sys
 import time
+from typing import Any
 
 from . import analyze, common as cli
 from ..experiments.tuning import tune_rig
@@ -73,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f'demo: rig {rig.name} ({rig.path}), {args.profile} profile, {duration:g} s of the '
           f'variable step protocol in lockstep, ROS domain {args.domain_id} (localhost only); '
           f'logs and bag in {run}', flush=True)
-    shared = {'time_mode': 'lockstep'}
+    shared: dict[str, Any] = {'time_mode': 'lockstep'}
     files = [Graph.config(rig.kind)]
     model_args = ['--profile', args.profile]  # analyze's identification error needs the model
     if args.profile == 'paper':

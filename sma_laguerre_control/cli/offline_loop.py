@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import sys
 import textwrap
 import time
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if forgetting is None:
         forgetting = 0.5 if args.algorithm == 'directional' else 0.99
     try:
-        changes = {}
+        changes: dict[str, Any] = {}
         if args.profile == 'robust':  # tune's rules on an open-loop 3 V step of the test plant
             plant = FirstOrderPlant(noise_std=args.noise, seed=args.seed + 1)
             voltage = np.full(20_001, 3.0)

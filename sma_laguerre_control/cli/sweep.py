@@ -18,7 +18,7 @@ import multiprocessing
 from pathlib import Path
 import sys
 import time
-from typing import Any
+from typing import Any, TypedDict
 
 from . import common as cli
 from .. import analysis
@@ -34,7 +34,22 @@ HORIZONS = (30, 15, 3)
 PROFILE_NAMES = tuple(PROFILES)
 CHECK_DURATION = 20.0
 """The check runs: rig A, N = 5, Hp = 3, this long (test_results.py reruns them)."""
-RIG_B_SHAPE = {'scale': 0.5, 'offset': -0.95e-3}
+
+
+class _Shape(TypedDict):
+    """How a run shapes the reference profile: ``Spec.scale`` and ``Spec.offset``."""
+
+    scale: float
+    offset: float
+
+
+class _Duration(TypedDict):
+    """``Spec.duration``, as the keyword argument every run of ``specs`` is given."""
+
+    duration: float | None
+
+
+RIG_B_SHAPE: _Shape = {'scale': 0.5, 'offset': -0.95e-3}
 """Rig B's protocol: the variable steps scaled and shifted so that both wires work (paper 4.8)."""
 
 
@@ -51,17 +66,21 @@ def grid(rigs: Rigs) -> list[dict[str, Any]]:
     Return the robustness grid's configurations (issue 8), as Spec keyword arguments.
 
     Rig A x N in {2, 5} x Hp in {3, 15, 30} (DF-RLS), rig A x N in {2, 5} x Hp = 3 with
-    exponential forgetting (0.99), rig B x N in {2, 5} x Hp = 3.
+    exponential forgetting (0.99), rig B x N in {2, 5} x Hp = 3. The controller settings are
+    under ``settings`` (``LoopSettings`` names).
     """
     configs: list[dict[str, Any]] = []
     for n in (2, 5):
         for hp in (3, 15, 30):
-            configs.append({'label': f'A N={n} Hp={hp}', 'rig': rigs.a, 'order': n, 'horizon': hp})
+            configs.append({'label': f'A N={n} Hp={hp}', 'rig': rigs.a,
+                            'settings': {'laguerre_order': n, 'prediction_horizon': hp}})
     for n in (2, 5):
-        configs.append({'label': f'A N={n} Hp=3 exp', 'rig': rigs.a, 'order': n,
-                        'algorithm': 'exponential', 'forgetting': 0.99})
+        configs.append({'label': f'A N={n} Hp=3 exp', 'rig': rigs.a,
+                        'settings': {'laguerre_order': n, 'algorithm': 'exponential',
+                                     'forgetting_factor': 0.99}})
     for n in (2, 5):
-        configs.append({'label': f'B N={n} Hp=3', 'rig': rigs.b, 'order': n, **RIG_B_SHAPE})
+        configs.append({'label': f'B N={n} Hp=3', 'rig': rigs.b,
+                        'settings': {'laguerre_order': n}, **RIG_B_SHAPE})
     return configs
 
 
@@ -87,7 +106,7 @@ def specs(name: str, duration: float | None = None, pi: tuple[float, float] | No
           profiles: Sequence[str] = PROFILE_NAMES, seeds: Sequence[int] = (0, 1, 2),
           rigs: Rigs = Rigs()) -> list[ex.Spec]:
     """Return the runs of one experiment."""
-    d = {'duration': duration}
+    d: _Duration = {'duration': duration}
     runs: list[ex.Spec] = []
     if name == 'table2':
         for prof in profiles:
@@ -98,28 +117,34 @@ def specs(name: str, duration: float | None = None, pi: tuple[float, float] | No
                             continue  # r = 0 does not depend on the unit
                         keep = r == 0.0 and hp in (3, 30)
                         runs.append(ex.Spec('table2', f'Hp={hp} r={r:g} [{unit}]', rig=rigs.a,
-                                            horizon=hp, control_weight=r, output_unit=unit,
-                                            keep_signals=keep, profile=prof, **d))
+                                            settings={'prediction_horizon': hp,
+                                                      'control_weight': r},
+                                            output_unit=unit, keep_signals=keep, profile=prof,
+                                            **d))
         return runs
     if name == 'order':
-        return [ex.Spec('order', f'N={n}', rig=rigs.a, order=n, keep_signals=True, profile=prof,
-                        **d) for prof in profiles for n in (2, 5)]
+        return [ex.Spec('order', f'N={n}', rig=rigs.a, settings={'laguerre_order': n},
+                        keep_signals=True, profile=prof, **d)
+                for prof in profiles for n in (2, 5)]
     if name == 'disturbance':
-        return [ex.Spec('disturbance', label, rig=rigs.a, control_weight=r, output_unit=unit,
-                        disturbances='air_blow', keep_signals=True, profile=prof, **d)
+        return [ex.Spec('disturbance', label, rig=rigs.a, settings={'control_weight': r},
+                        output_unit=unit, disturbances='air_blow', keep_signals=True,
+                        profile=prof, **d)
                 for prof in profiles
                 for label, r, unit in (('r=0', 0.0, 'm'), ('r=1e-4 [mm]', 1e-4, 'mm'),
                                        ('r=1e-4 [m]', 1e-4, 'm'))]
     if name == 'identification':
         return [spec for prof in profiles for spec in (
-            ex.Spec('identification', 'DF-RLS 0.5', rig=rigs.a, order=2, keep_signals=True,
-                    profile=prof, **d),
-            ex.Spec('identification', 'exponential 0.99', rig=rigs.a, order=2,
-                    algorithm='exponential', forgetting=0.99, keep_signals=True, profile=prof,
-                    **d))]
+            ex.Spec('identification', 'DF-RLS 0.5', rig=rigs.a,
+                    settings={'laguerre_order': 2}, keep_signals=True, profile=prof, **d),
+            ex.Spec('identification', 'exponential 0.99', rig=rigs.a,
+                    settings={'laguerre_order': 2, 'algorithm': 'exponential',
+                              'forgetting_factor': 0.99},
+                    keep_signals=True, profile=prof, **d))]
     if name == 'antagonistic':
-        return [ex.Spec('antagonistic', 'rig B N=2 Hp=3 r=0', rig=rigs.b, order=2,
-                        keep_signals=True, profile=prof, **RIG_B_SHAPE, **d)
+        return [ex.Spec('antagonistic', 'rig B N=2 Hp=3 r=0', rig=rigs.b,
+                        settings={'laguerre_order': 2}, keep_signals=True, profile=prof,
+                        **RIG_B_SHAPE, **d)
                 for prof in profiles]
     if name == 'baseline':
         return [ex.Spec('baseline', 'PI (SIMC, back-calculation)', rig=rigs.a, controller='pi',
@@ -127,16 +152,19 @@ def specs(name: str, duration: float | None = None, pi: tuple[float, float] | No
             ex.Spec('baseline', 'adaptive (Table 1, Hp=3)', rig=rigs.a, keep_signals=True,
                     profile=prof, **d) for prof in profiles]
     if name == 'robustness':
-        return [ex.Spec('robustness', config['label'], profile=prof, seed=seed, **d,
-                        **{k: v for k, v in config.items() if k != 'label'})
+        return [ex.Spec('robustness', config['label'], profile=prof, seed=seed,
+                        settings=dict(config['settings']), **d,
+                        **{k: v for k, v in config.items() if k not in ('label', 'settings')})
                 for prof in profiles for seed in seeds for config in grid(rigs)]
     if name == 'levers':
-        return [ex.Spec('levers', config['label'], profile='robust', settings=dict(change),
-                        variant=variant, **d, **{k: v for k, v in config.items() if k != 'label'})
+        return [ex.Spec('levers', config['label'], profile='robust',
+                        settings={**config['settings'], **change}, variant=variant, **d,
+                        **{k: v for k, v in config.items() if k not in ('label', 'settings')})
                 for variant, change in LEVERS.items() for config in grid(rigs)]
     if name == 'tail':  # is the error left at long horizons an offset or a slow tail?
-        return [ex.Spec('tail', f'Hp={hp}, {seconds:g} s steps', rig=rigs.a, horizon=hp,
-                        step_duration=seconds, profile='robust')
+        return [ex.Spec('tail', f'Hp={hp}, {seconds:g} s steps', rig=rigs.a,
+                        settings={'prediction_horizon': hp}, step_duration=seconds,
+                        profile='robust')
                 for hp in (3, 30) for seconds in (30.0, 90.0)]
     if name == 'check':
         return [ex.Spec('check', f'A N=5 Hp=3, {CHECK_DURATION:g} s', rig=rigs.a, profile=prof,

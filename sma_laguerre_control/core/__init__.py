@@ -13,6 +13,9 @@ The controller itself, ROS-free (numpy only): what the paper's equations say.
     The model's own period: which samples are model ticks, missed periods, clock jumps.
 ``sample_guard``
     Bad samples (non-finite, out of range, jumps, stuck) held before they reach the model.
+``lockstep``
+    Lockstep runs over messages: a sample paired with its weights and stamped reference
+    (``LockstepSync``), and the controller's statistics (``LawStatistics``).
 ``loop``
     The settings and profiles (``LoopSettings``, ``PROFILES``), the order of operations on
     one sample (``SampleFront``, ``act``) and the offline closed loop (``ClosedLoop``); the

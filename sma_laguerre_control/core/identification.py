@@ -106,7 +106,7 @@ def static_gain_weights(gain: float, a: float, n: int) -> FloatArray:
 
 
 def _readonly(array: FloatArray) -> FloatArray:
-    view = array.view()
+    view: FloatArray = array.view()
     view.setflags(write=False)
     return view
 
@@ -318,7 +318,12 @@ class _RecursiveLeastSquares:
         """Return the a-priori identification error y(t) - l(t)^T C(t-1) of the last update."""
         return self._error
 
-    def update_or_reset(self, regressor: FloatArray, y: float) -> FloatingPointError | None:
+    def update(self, regressor: FloatArray, y: float) -> FloatArray:
+        """Update with l(t) and y(t); return C(t). Each algorithm defines its own."""
+        raise NotImplementedError
+
+    def update_or_reset(self, regressor: FloatArray,
+                        y: float) -> FloatingPointError | OutlierError | None:
         """
         Update as ``update``; if P or the weights overflowed, reset() and return the error.
 

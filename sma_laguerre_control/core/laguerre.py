@@ -75,7 +75,8 @@ def laguerre_matrices(a: float, n: int) -> tuple[FloatArray, FloatArray]:
     return state, gain
 
 
-def laguerre_transfer(a: float, n: int, z: complex | NDArray[np.complex128]) -> NDArray:
+def laguerre_transfer(a: float, n: int,
+                      z: complex | NDArray[np.complex128]) -> NDArray[np.complex128]:
     """
     Evaluate the transfer functions L0..L(n-1) of eq. 4 at the points z.
 
@@ -116,7 +117,7 @@ class LaguerreFilter:
         self._state = np.zeros(n)
         self._next = np.zeros(n)
         self._scaled_b = np.zeros(n)
-        self._view = self._state.view()
+        self._view: FloatArray = self._state.view()
         self._view.setflags(write=False)
 
     @property

@@ -20,9 +20,10 @@ With the paper profile this is, to the bit, ``l_k = A l_(k-1) + B m(u_(k-1))``,
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 import math
-from typing import Any, Protocol
+from typing import Any, cast, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -149,7 +150,7 @@ def model_pole(settings: LoopSettings, dt: float) -> float:
                          f'{settings.laguerre_pole!r} and {settings.laguerre_time_constant!r}')
     if settings.laguerre_pole is not None:
         return float(settings.laguerre_pole)
-    tau = settings.laguerre_time_constant
+    tau = cast(float, settings.laguerre_time_constant)  # not None: checked above
     if not math.isfinite(tau) or tau <= 0.0:
         raise ValueError(f'pole time constant must be a finite time > 0 s, got {tau!r}')
     period = samples_per_tick(dt, settings.model_period) * dt
@@ -168,7 +169,8 @@ def prior_weights(settings: LoopSettings, dt: float) -> FloatArray:
     weights = np.array(settings.initial_weights, dtype=float).reshape(-1)
     if weights.shape != (settings.laguerre_order,) or not np.all(np.isfinite(weights)):
         raise ValueError(f'initial_weights (c0) must be {settings.laguerre_order} finite numbers, '
-                         f'one per Laguerre weight, got {list(settings.initial_weights)!r}')
+                         'one per Laguerre weight, got '
+                         f'{list(cast(Iterable[float], settings.initial_weights))!r}')
     return weights
 
 
@@ -258,6 +260,25 @@ def make_law(settings: LoopSettings, model: ModelState,
                          settings.control_weight, settings.voltage_min, settings.voltage_max,
                          model_input=model.model_input, phi_min=phi_min,
                          gain_sign=settings.gain_sign)
+
+
+RETUNABLE: dict[str, tuple[str, str]] = {
+    'prediction_horizon': ('law', 'horizon'),
+    'control_weight': ('law', 'r'),
+    'forgetting_factor': ('identifier', 'forgetting'),
+    'leakage': ('identifier', 'leakage'),
+    'dead_zone': ('identifier', 'dead_zone'),
+}
+"""
+The settings that may change while the loop runs: {name: (object, attribute)}.
+
+The names are the ``LoopSettings`` fields, which are the ROS parameter names; the core
+objects keep the paper's symbols (``PredictiveLaw.horizon`` is Hp, ``r`` the control weight;
+the identifier's ``forgetting`` is lambda, ``leakage`` sigma, ``dead_zone`` eta). This is the
+one map between the two at run time: the object is ``'law'`` (``make_law``) or
+``'identifier'`` (``make_identifier``; ``dead_zone``: DF-RLS only), and setting the attribute
+applies the new value from the next sample on.
+"""
 
 
 AT_TICK = 0
@@ -433,5 +454,5 @@ class ClosedLoop:
             phi[k] = self.law.phi
             error[k] = self.identifier.prediction_error
             status[k] = self.law.status
-        time = np.arange(1, samples + 1) * dt
+        time = cast(FloatArray, np.arange(1, samples + 1) * dt)
         return LoopResult(time, ref, output, command, weights, phi, error, status, self.settings)

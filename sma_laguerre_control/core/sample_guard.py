@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 GOOD = 0
 """The sample is used."""
@@ -85,7 +86,8 @@ RANGES = {'single_wire': (-1e-3, 6e-3), 'antagonistic': (-3e-3, 3e-3)}
 def for_rig(kind: str, **changes: float) -> GuardSettings:
     """Return the guard settings for a kind of rig ('single_wire' or 'antagonistic')."""
     low, high = RANGES[kind]
-    return GuardSettings(**{'measurement_min': low, 'measurement_max': high, **changes})
+    fields: dict[str, Any] = {'measurement_min': low, 'measurement_max': high, **changes}
+    return GuardSettings(**fields)
 
 
 class SampleGuard:

@@ -79,8 +79,8 @@ def _table2(results: list[ex.Result]) -> list[str]:
              "grid's sensor seeds (seed 0 is the table's).", '']
     names = ('MO %', 'MST s', 'MSSE %', 'MOS %')
     for prof in _profiles(runs):
-        by = {(r.spec.horizon, r.spec.control_weight, r.spec.output_unit): r for r in runs
-              if r.spec.profile == prof}
+        by = {(e['prediction_horizon'], e['control_weight'], e['output_unit']): r
+              for r in runs if r.spec.profile == prof for e in (r.entry(),)}
         lines += [f'### Profile `{prof}`', '', '| Hp | criterion | r = 1e-2 | r = 1e-4 | r = 0 |',
                   '|---|---|---|---|---|']
         for hp in (30, 15, 3):
@@ -109,11 +109,11 @@ def _table2(results: list[ex.Result]) -> list[str]:
         lines += ['', 'Unstable runs (n.a.): ' + (', '.join(
             r.spec.label for r in by.values() if r.unstable) or 'none') + '.', '',
             'Per run: share of samples saturated / with the sign condition (45) violated:', '']
-        for key in sorted(by, key=lambda k: (-k[0], -k[1], k[2])):
-            r = by[key]
-            lines.append(f'- {r.spec.label}: {100 * r.saturated_share:.0f} % / '
-                         f'{100 * r.sign_violated_share:.0f} %, '
-                         f'{r.means.unsettled} of {len(r.steps)} steps not settled')
+        for run_key in sorted(by, key=lambda k: (-k[0], -k[1], k[2])):
+            result = by[run_key]
+            lines.append(f'- {result.spec.label}: {100 * result.saturated_share:.0f} % / '
+                         f'{100 * result.sign_violated_share:.0f} %, '
+                         f'{result.means.unsettled} of {len(result.steps)} steps not settled')
         lines.append('')
     return lines
 

@@ -13,10 +13,10 @@ with saturation the loop cannot diverge, it is pinned at a limit or cycles inste
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import functools
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from .tuning import tune_rig
 from .. import analysis
 from ..core import sample_guard
 from ..core.control import LawStatus, PIController, SATURATED, status_share
-from ..core.loop import ClosedLoop, profile
+from ..core.loop import ClosedLoop, LoopSettings, profile
 from ..plant import MeasuredPlant, SingleWire
 from ..scenario.disturbances import load_disturbances
 from ..scenario.references import load_reference
@@ -49,15 +49,13 @@ class Spec:
     experiment: str
     label: str
     rig: str = 'single_wire'
-    horizon: int = 3
-    control_weight: float = 0.0
-    """r as the paper writes it."""
     output_unit: str = 'm'
-    """The unit r refers to: 'm' (SI, as the package runs) or 'mm' (r scaled by 1e-6)."""
-    order: int = 5
-    algorithm: str = 'directional'
-    forgetting: float = 0.5
-    model_input: str = 'voltage'
+    """
+    The unit the paper's r refers to: 'm' (SI, as the package runs) or 'mm'.
+
+    With 'mm', ``settings['control_weight']`` is r as the paper writes it for an output in mm,
+    and the loop gets r x 1e-6 (``loop_settings``).
+    """
     controller: str = 'adaptive'
     """'adaptive' or 'pi'."""
     pi: tuple[float, float] | None = None
@@ -75,9 +73,30 @@ class Spec:
     profile: str = 'robust'
     """'robust' (the default) or 'paper' (``loop.PROFILES``)."""
     settings: dict[str, Any] = field(default_factory=dict)
-    """Further ``LoopSettings`` fields, over the profile's."""
+    """The controller settings: ``LoopSettings`` fields over the profile's (``loop_settings``)."""
     variant: str = ''
     """What ``settings`` changes, for the report (the levers experiment)."""
+
+    def loop_settings(self, rig: Rig | None = None) -> LoopSettings:
+        """
+        Return the run's effective controller settings (``rig``: its loaded parameters).
+
+        The profile's; under the robust profile the rig's tuned settings over them
+        (``tuned_settings``); ``settings`` over those; ``control_weight`` scaled to SI for an
+        ``output_unit`` of 'mm'; and the rig's supply limit as the voltage limits (signed on an
+        antagonistic rig, over any in ``settings``).
+        """
+        if self.output_unit not in ('m', 'mm'):
+            raise ValueError(f"output_unit must be 'm' or 'mm', got {self.output_unit!r}")
+        rig = rig or load_rig(self.rig)
+        chosen = profile(self.profile, **self.settings)
+        if self.profile == 'robust':
+            tuned = tuned_settings(rig, chosen.model_input)
+            chosen = profile(self.profile, **{**tuned, **self.settings})
+        u_max = rig.supply_limit
+        u_min = -u_max if rig.kind == 'antagonistic' else 0.0  # a signed command, split by sign
+        r = chosen.control_weight * (MM * MM if self.output_unit == 'mm' else 1.0)
+        return replace(chosen, control_weight=r, voltage_min=u_min, voltage_max=u_max)
 
 
 @dataclass
@@ -85,6 +104,8 @@ class Result:
     """What one run yields."""
 
     spec: Spec
+    settings: LoopSettings
+    """The run's effective controller settings (``Spec.loop_settings``)."""
     steps: list[analysis.Step]
     means: analysis.Means
     unstable: bool
@@ -106,12 +127,19 @@ class Result:
     """Identifier updates skipped for an a-priori error beyond ``error_bound``."""
 
     def entry(self) -> dict[str, Any]:
-        """Return the sweep --json entry."""
-        s = self.spec
-        return {'experiment': s.experiment, 'label': s.label, 'horizon': s.horizon,
-                'control_weight': s.control_weight, 'output_unit': s.output_unit,
-                'order': s.order, 'algorithm': s.controller if s.controller == 'pi'
-                else s.algorithm, 'MO': self.means.MO, 'MST': self.means.MST,
+        """
+        Return the sweep --json entry.
+
+        The settings under their ``LoopSettings`` names; ``control_weight`` is r as the spec
+        writes it, in ``output_unit`` (the loop's, in SI, differs for 'mm').
+        """
+        s, c = self.spec, self.settings
+        return {'experiment': s.experiment, 'label': s.label,
+                'prediction_horizon': c.prediction_horizon,
+                'control_weight': profile(s.profile, **s.settings).control_weight,
+                'output_unit': s.output_unit, 'laguerre_order': c.laguerre_order,
+                'algorithm': s.controller if s.controller == 'pi'
+                else c.algorithm, 'MO': self.means.MO, 'MST': self.means.MST,
                 'MSSE': self.means.MSSE, 'MOS': self.means.MOS, 'unstable': self.unstable,
                 'unsettled_steps': self.means.unsettled, 'saturated_share': self.saturated_share,
                 'sign_violated_share': self.sign_violated_share,
@@ -200,25 +228,18 @@ def run(spec: Spec) -> Result:
     reference = reference_of(spec)
     rig = load_rig(spec.rig)
     plant = make_plant(spec, rig)
-    u_max = rig.supply_limit
-    u_min = -u_max if rig.kind == 'antagonistic' else 0.0  # a signed command, split by sign
-    weights = np.zeros((0, spec.order))
+    settings = spec.loop_settings(rig)
+    u_min, u_max = settings.voltage_min, settings.voltage_max
+    weights = np.zeros((0, settings.laguerre_order))
     error_variance = math.nan
     resets = 0
     projections = 0
     guarded = outliers = 0
     if spec.controller == 'pi':
-        kp, ti = spec.pi
+        kp, ti = cast('tuple[float, float]', spec.pi)  # None fails here as before: TypeError
         signals = run_pi(plant, reference, PIController(kp, ti, DT, u_min, u_max))
         time = np.arange(1, reference.shape[0] + 1) * DT
     else:
-        r = spec.control_weight * (MM * MM if spec.output_unit == 'mm' else 1.0)
-        tuned = tuned_settings(rig, spec.model_input) if spec.profile == 'robust' else {}
-        settings = profile(spec.profile, laguerre_order=spec.order,
-                           prediction_horizon=spec.horizon, control_weight=r, voltage_min=u_min,
-                           voltage_max=u_max, algorithm=spec.algorithm,
-                           forgetting_factor=spec.forgetting, model_input=spec.model_input,
-                           **{**tuned, **spec.settings})
         loop = ClosedLoop(settings, DT, sample_guard.for_rig(rig.kind))
         result = loop.run(plant, reference)
         resets = loop.identifier_resets
@@ -244,8 +265,8 @@ def run(spec: Spec) -> Result:
                 'output': signals['output'][::stride], 'command': signals['command'][::stride]}
         if weights.size:
             kept['weights'] = weights[::stride]
-    return Result(spec, rows, m, unstable, saturated, violated, error_variance, peak, burst,
-                  [float(c) for c in weights[-1]] if weights.size else [],
+    return Result(spec, settings, rows, m, unstable, saturated, violated, error_variance, peak,
+                  burst, [float(c) for c in weights[-1]] if weights.size else [],
                   clock.perf_counter() - start, resets, kept, chatter, projections, guarded,
                   outliers)
 

@@ -12,14 +12,15 @@ import sys
 from std_msgs.msg import Float64
 
 from .diagnostics import Diagnostics, OK, WARN
-from .parameters import Param, ParameterizedNode
+from .parameters import ParameterizedNode
 from .process import main_for
 from .qos import SAMPLE_QOS
+from .schema import Param
 from ..contract import COMMAND, VOLTAGE_LEFT, VOLTAGE_RIGHT
 from ..plant.actuator import split_by_sign
 
 PARAMS = (
-    Param('voltage_max', 3.0, 'highest voltage sent to either wire, V', 0.0, 48.0),
+    Param('voltage_max', 3.0, 'highest voltage sent to either wire', 0.0, 48.0, unit='V'),
 )
 
 

@@ -27,7 +27,9 @@ the controller never waits for a reference nobody stamps.
 
 The law, the model state and the guard are the offline loop's (``loop.make_front``,
 ``loop.make_law``), built from the same ``LoopSettings`` (``settings.loop_settings``) and
-``GuardSettings`` (``settings.guard_settings``).
+``GuardSettings`` (``settings.guard_settings``). Which sample is answered when, and what the
+law did, are kept by ROS-free objects (``core.lockstep``: ``LockstepSync``, ``LawStatistics``);
+this node does the messages, the parameters, the log, the watchdog and /diagnostics.
 
 Safety: the command is always within [voltage_min, voltage_max]. A reference that is not
 finite or lies outside [reference_min, reference_max] is refused with a warning and the last
@@ -40,6 +42,7 @@ first measurement: before it, the controller publishes nothing.
 
 from __future__ import annotations
 
+from functools import partial
 import math
 import sys
 from time import monotonic
@@ -49,32 +52,31 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
-from .parameters import ConfigurationError, Param, ParameterizedNode, SHARED
+from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import REFERENCE_QOS, SAMPLE_QOS
+from .schema import Param, SHARED
 from .settings import (
-    CONTROL_PROFILE, describe, GUARD, guard_settings, loop_settings, MODEL, profile_defaults)
+    CONTROL_PROFILE, CONTROLLER, describe, GUARD, guard_settings, loop_settings, MODEL,
+    profile_defaults)
 from ..contract import (
     COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds,
     unpack_weights, WEIGHTS)
-from ..core.control import DEFAULT_PHI_MIN, LawStatus
-from ..core.loop import act, make_front, make_law, prior_weights
+from ..core.control import DEFAULT_PHI_MIN
+from ..core.lockstep import AWAITING_REFERENCE, AWAITING_WEIGHTS, LawStatistics, LockstepSync
+from ..core.loop import act, make_front, make_law, prior_weights, RETUNABLE
 from ..core.sample_guard import FAULT, GOOD
 
-PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + (
-    Param('control_weight', 0.0, 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', 0.0, 1e6),
-    Param('voltage_min', 0.0, 'lower command limit, V (rig B: -3)', -48.0, 48.0),
-    Param('voltage_max', 3.0, 'upper command limit, V', -48.0, 48.0),
-    Param('reference_min', 0.0, 'lowest accepted reference, m', -1.0, 1.0),
-    Param('reference_max', 5.5e-3, 'highest accepted reference, m', -1.0, 1.0),
-    Param('initial_reference', 0.0, 'reference until one is received, m', -1.0, 1.0,
-          read_only=True),
-    Param('measurement_timeout', 0.5, 'watchdog: wall time without measurements, s', 0.01, 60.0),
+PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + CONTROLLER + (
+    Param('reference_min', 0.0, 'lowest accepted reference', -1.0, 1.0, unit='m'),
+    Param('reference_max', 5.5e-3, 'highest accepted reference', -1.0, 1.0, unit='m'),
+    Param('initial_reference', 0.0, 'reference until one is received', -1.0, 1.0,
+          read_only=True, unit='m'),
+    Param('measurement_timeout', 0.5, 'watchdog: wall time without measurements', 0.01, 60.0,
+          unit='s'),
     Param('weights_timeout', 0.5, 'lockstep: wall time waited for the weights or the stamped '
-          'reference of a sample before saying so (the wait goes on), s', 0.001, 60.0),
+          'reference of a sample before saying so (the wait goes on)', 0.001, 60.0, unit='s'),
     Param('phi_min', DEFAULT_PHI_MIN, 'guard: floor on |Phi|', 1e-30, 1.0, read_only=True),
-    Param('hold_command', True, 'hold the command between model ticks; false: the law at every '
-          'sample, from the latest measurement and the state of the last tick', read_only=True),
 )
 
 
@@ -92,12 +94,9 @@ def _band_in_order(values) -> str | None:
     return f'reference_min ({low:g} m) must be below reference_max ({high:g} m)'
 
 
-TIMED_RING = 64
-"""Stamped references held ahead of the sample they are for (lockstep keeps this under 3)."""
-COUNTED = tuple(int(flags) for flags in (
-    LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
-    LawStatus.SIGN_VIOLATED, LawStatus.INVALID))
-"""Status masks counted per sample, as ints: IntFlag arithmetic costs 10x more at 1 kHz."""
+AWAITED = {AWAITING_WEIGHTS: (WEIGHTS, 'identifier'),
+           AWAITING_REFERENCE: (REFERENCE_STAMPED, 'reference_generator')}
+"""What a held sample may wait for (``LockstepSync.missing``): the topic and its publisher."""
 
 
 class ControllerNode(ParameterizedNode):
@@ -123,8 +122,9 @@ class ControllerNode(ParameterizedNode):
             raise ConfigurationError(str(error)) from None
         self._reference_min, self._reference_max = v['reference_min'], v['reference_max']
         self.on_change.update({
-            'prediction_horizon': lambda value: setattr(self.law, 'horizon', value),
-            'control_weight': lambda value: setattr(self.law, 'r', value),
+            name: partial(setattr, self.law, attribute)
+            for name, (part, attribute) in RETUNABLE.items() if part == 'law'})
+        self.on_change.update({
             'voltage_min': lambda value: self._apply_limits(),
             'voltage_max': lambda value: self._apply_limits(),
             'reference_min': lambda value: self._apply_band(),
@@ -133,7 +133,6 @@ class ControllerNode(ParameterizedNode):
             'weights_timeout': lambda value: None,
         })
         self.weights = np.array(prior, dtype=float)  # until the identifier's arrive
-        self._weights_stamp = math.nan
         self.reference = v['initial_reference']
         self.lockstep = v['time_mode'] == 'lockstep'
         self._command = Float64(data=self.law.safe_output)
@@ -141,36 +140,21 @@ class ControllerNode(ParameterizedNode):
         self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
         self.create_subscription(Float64MultiArray, WEIGHTS, self._on_weights, SAMPLE_QOS)
         self.create_subscription(Float64, REFERENCE, self._on_reference, REFERENCE_QOS)
-        # Stamped references (lockstep): a ring of (sample time, value) not yet in force.
-        self._timed = False
-        self._timed_latest = -math.inf
-        self._timed_stamps = np.zeros(TIMED_RING)
-        self._timed_values = np.zeros(TIMED_RING)
-        self._timed_head = 0  # next slot to write
-        self._timed_tail = 0  # next slot to read
-        self._timed_valid = v['initial_reference']
+        # Which sample is answered when: its weights, its stamped reference (lockstep).
+        self.sync = LockstepSync(self._dt)
+        self._timed_valid = v['initial_reference']  # the last valid stamped reference
         if self.lockstep:
             self.create_subscription(JointState, REFERENCE_STAMPED, self._on_stamped_reference,
                                      SAMPLE_QOS)
-        self._pending: tuple[float, int, float] | None = None  # (stamp, action, y)
         self._pending_since = 0.0
-        self._answered = math.nan
         self._previous_stamp = math.nan
         self._tripped = False
         self._sensor_fault = False
         self._waiting = ''
         self._waiting_gone = False
-        self.out_of_order = 0
         self._bad_reported = 0
-        self.samples = 0
-        self.stale_weights = 0
-        self.stale_references = 0
-        self.refused_references = 0
+        self.stats = LawStatistics()
         self.watchdog_trips = 0
-        self._counts = [0] * len(COUNTED)
-        self._window = 0
-        self._latency_max = 0.0
-        self._latency_sum = 0.0
         self._received_at = monotonic()  # the watchdog counts from here until the first sample
         wall_timer(self, 0.05, self._watchdog)
         self.get_logger().info(describe(v['control_profile'], self.settings, self.model.period,
@@ -190,7 +174,7 @@ class ControllerNode(ParameterizedNode):
         low, high = self._reference_min, self._reference_max
         if low <= value <= high:  # NaN fails too
             return True
-        self.refused_references += 1
+        self.stats.refused_references += 1
         self.get_logger().warning(
             f'reference {value!r} m refused: not a number within [{low:g}, {high:g}] m; '
             f'keeping {self.reference:g} m', throttle_duration_sec=1.0)
@@ -205,33 +189,9 @@ class ControllerNode(ParameterizedNode):
             return
         if self._valid_reference(message.position[0]):
             self._timed_valid = message.position[0]
-        stamp = stamp_seconds(message.header.stamp)
-        head = self._timed_head
-        self._timed_stamps[head] = stamp
-        self._timed_values[head] = self._timed_valid
-        self._timed_head = (head + 1) % TIMED_RING
-        if self._timed_head == self._timed_tail:  # full: drop the oldest
-            self._timed_tail = (self._timed_tail + 1) % TIMED_RING
-        self._timed = True
-        if stamp > self._timed_latest:
-            self._timed_latest = stamp
-        if self._pending is not None and self._ready(self._pending[0]):
+        self.sync.add_reference(stamp_seconds(message.header.stamp), self._timed_valid)
+        if self.sync.ready():
             self._compute()
-
-    def _ready(self, stamp: float) -> bool:
-        """Return True once the weights and (if stamped) the reference of a sample are in."""
-        if self._weights_stamp != stamp:
-            return False
-        return not self._timed or self._timed_latest > stamp - 0.5 * self._dt
-
-    def _take_reference(self, stamp: float) -> None:
-        """Put in force the stamped references up to sample time ``stamp``."""
-        limit = stamp + 0.5 * self._dt
-        tail = self._timed_tail
-        while tail != self._timed_head and self._timed_stamps[tail] < limit:
-            self.reference = self._timed_values[tail]
-            tail = (tail + 1) % TIMED_RING
-        self._timed_tail = tail
 
     def _on_weights(self, message: Float64MultiArray) -> None:
         stamp, weights = unpack_weights(message.layout.data_offset, message.data)
@@ -239,8 +199,8 @@ class ControllerNode(ParameterizedNode):
             return
         for i, c in enumerate(weights):
             self.weights[i] = c
-        self._weights_stamp = stamp
-        if self._pending is not None and self._ready(self._pending[0]):
+        self.sync.weights_arrived(stamp)
+        if self.sync.ready():
             self._compute()
 
     def _on_sample(self, message: JointState) -> None:
@@ -249,54 +209,45 @@ class ControllerNode(ParameterizedNode):
         if self._tripped:
             self._tripped = False
             self.get_logger().info('measurements are back: control resumes')
-        if stamp == self._answered:
+        sync = self.sync
+        if sync.repeated(stamp):
             self._publisher.publish(self._command)  # a repeated sample: the same answer
             return
-        if self._pending is not None and self._pending[0] == stamp:
+        if sync.holds(stamp):
             return  # still waiting for its weights
         if stamp < self._previous_stamp:  # another publisher, or a plant restarted
-            self.out_of_order += 1  # judged by the guard as any sample (model_rate: a jump)
+            self.stats.out_of_order += 1  # judged by the guard as any sample (model_rate: a jump)
             self.get_logger().warning(
                 f'sample t = {stamp:.6f} s is older than the last one ({self._previous_stamp:.6f}'
                 ' s)', throttle_duration_sec=1.0)
-        if self._pending is not None:
-            self.stale_weights += 1  # a newer sample came first: answer the old one now
+        if sync.pending is not None:
+            self.stats.stale_weights += 1  # a newer sample came first: answer the old one now
             self._compute()
         if self.lockstep and self._previous_stamp != self._previous_stamp:  # the first sample
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
-            self._timed = self._timed or self.count_publishers(REFERENCE_STAMPED) > 0
+            sync.stamped = sync.stamped or self.count_publishers(REFERENCE_STAMPED) > 0
         self._previous_stamp = stamp
         position = message.position[0] if len(message.position) else math.nan
         effort = message.effort[0] if len(message.effort) else math.nan
         action = self.front.observe(stamp_nanoseconds(message.header.stamp), position, effort)
-        self._pending = (stamp, action, position)
+        sync.hold(stamp, action, position)
         self._pending_since = self._received_at
         self._waiting = ''
-        if not self.lockstep or self._ready(stamp):
+        if not self.lockstep or sync.ready():
             self._compute()
 
     def _compute(self) -> None:
-        stamp, action, measurement = self._pending
-        self._pending = None
-        if self._timed:
-            self._take_reference(stamp)
+        sync = self.sync
+        stamp, action, measurement = sync.take()
+        self.reference = sync.reference_at(stamp, self.reference)
         command = self._command
         command.data = act(action, self.law, self.reference, self.model, measurement,
                            self.weights, command.data)
         self._publisher.publish(command)
-        self._answered = stamp
-        self.samples += 1
-        status = int(self.law.status)
-        for i, flags in enumerate(COUNTED):
-            if status & flags:
-                self._counts[i] += 1
-        self._window += 1
+        status = self.law.status
         if self.guard.status != GOOD:
             self._guard_event()
-        latency = monotonic() - self._received_at
-        self._latency_sum += latency
-        if latency > self._latency_max:
-            self._latency_max = latency
+        self.stats.count(status, monotonic() - self._received_at)
 
     def _guard_event(self) -> None:
         """Say what the sample guard did (bad samples and faults only: not the 1 kHz path)."""
@@ -314,12 +265,12 @@ class ControllerNode(ParameterizedNode):
         if self._sensor_fault and self.guard.status == GOOD:
             self._sensor_fault = False
             self.get_logger().info('sensor fault over: control resumes')
-        if self.samples == 0 and self._pending is None:
+        pending = self.sync.pending
+        if self.stats.samples == 0 and pending is None:
             return  # armed by the first measurement: before it, nothing is published
         now = monotonic()
-        if self._pending is not None and now - self._pending_since > self.values[
-                'weights_timeout']:
-            self._say_waiting(self._pending[0])
+        if pending is not None and now - self._pending_since > self.values['weights_timeout']:
+            self._say_waiting(pending[0])
         if self.lockstep:
             return  # the simulated wire waits with the run: a command now would answer a sample
         if now - self._received_at > self.values['measurement_timeout']:
@@ -334,14 +285,11 @@ class ControllerNode(ParameterizedNode):
 
     def _say_waiting(self, stamp: float) -> None:
         """Lockstep: a sample waits for its weights or reference; say so, keep waiting."""
-        missing = []
-        if self._weights_stamp != stamp:
-            missing.append(('weights', WEIGHTS, 'identifier'))
-        if self._timed and not self._timed_latest > stamp - 0.5 * self._dt:
-            missing.append(('stamped reference', REFERENCE_STAMPED, 'reference_generator'))
+        missing = self.sync.missing()
         parts = []
         gone = False
-        for what, topic, node in missing:
+        for what in missing:
+            topic, node = AWAITED[what]
             publishers = self.count_publishers(topic)
             gone = gone or publishers == 0
             state = 'gone from the graph' if publishers == 0 else 'slow'
@@ -350,10 +298,10 @@ class ControllerNode(ParameterizedNode):
         if waiting == self._waiting:
             return
         if not self._waiting:
-            if self._weights_stamp != stamp:
-                self.stale_weights += 1
+            if AWAITING_WEIGHTS in missing:
+                self.stats.stale_weights += 1
             else:
-                self.stale_references += 1
+                self.stats.stale_references += 1
         self._waiting = waiting
         self._waiting_gone = gone
         log = self.get_logger().error if gone else self.get_logger().warning
@@ -362,31 +310,29 @@ class ControllerNode(ParameterizedNode):
 
     # Diagnostics --------------------------------------------------------------------------
     def _report(self):
-        window = max(self._window, 1)
-        saturated, guarded, violated, invalid = (c / window for c in self._counts)
-        latency_mean = self._latency_sum / window
+        stats = self.stats
+        window = stats.window()
+        violated, invalid = window.violated, window.invalid
         values = {
             'phi': self.law.phi, 'sign condition (45) violated share': violated,
-            'saturated share': saturated, 'guard share': guarded, 'invalid share': invalid,
-            'missed samples': self.model.missed, 'stale weights': self.stale_weights,
-            'stale references': self.stale_references,
-            'latency mean s': latency_mean, 'latency max s': self._latency_max,
+            'saturated share': window.saturated, 'guard share': window.guarded,
+            'invalid share': invalid,
+            'missed samples': self.model.missed, 'stale weights': stats.stale_weights,
+            'stale references': stats.stale_references,
+            'latency mean s': window.latency_mean, 'latency max s': window.latency_max,
             'reference m': self.reference, 'command V': self._command.data,
-            'refused references': self.refused_references, 'watchdog trips': self.watchdog_trips,
-            'samples': self.samples, 'prediction horizon': self.law.horizon,
+            'refused references': stats.refused_references,
+            'watchdog trips': self.watchdog_trips,
+            'samples': stats.samples, 'prediction horizon': self.law.horizon,
             'model period s': self.model.period,
             'control weight': self.law.r,
             'voltage min V': self.law.u_min, 'voltage max V': self.law.u_max,
             'bad samples': self.guard.bad_samples, 'sensor faults': self.guard.faults,
             'stuck sensor faults': self.guard.stuck_faults,
-            'out-of-order samples': self.out_of_order,
+            'out-of-order samples': stats.out_of_order,
         }
         if self._waiting:
             values['waiting for'] = self._waiting
-        self._counts = [0] * len(COUNTED)
-        self._window = 0
-        self._latency_sum = 0.0
-        self._latency_max = 0.0
         if self._tripped:
             return ERROR, 'no measurements: commanding the safe voltage', values
         if self._sensor_fault:

@@ -23,6 +23,7 @@ an a-priori error beyond ``identification_error_bound`` is skipped too (counted 
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 import math
 import sys
 
@@ -32,16 +33,17 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
-from .parameters import ConfigurationError, ParameterizedNode, SHARED
+from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for
 from .qos import SAMPLE_QOS
+from .schema import SHARED
 from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, IDENTIFIER, loop_settings, MODEL,
     profile_defaults)
 from ..contract import (
     MEASUREMENT, pack_time, pack_weights, stamp_nanoseconds, stamp_seconds, WEIGHTS, weights_data,
     weights_dimension, WEIGHTS_OFFSET)
-from ..core.loop import make_front, make_identifier, sign_constraint
+from ..core.loop import make_front, make_identifier, RETUNABLE, sign_constraint
 
 PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + IDENTIFIER
 
@@ -64,11 +66,10 @@ class IdentifierNode(ParameterizedNode):
         except ValueError as error:
             raise ConfigurationError(str(error)) from None
         self._order = self.settings.laguerre_order
-        self.on_change['forgetting_factor'] = lambda value: setattr(self.rls, 'forgetting', value)
-        self.on_change['leakage'] = lambda value: setattr(self.rls, 'leakage', value)
+        for name, (part, attribute) in RETUNABLE.items():
+            if part == 'identifier' and hasattr(self.rls, attribute):  # dead_zone: DF-RLS only
+                self.on_change[name] = partial(setattr, self.rls, attribute)
         self.on_change['prediction_horizon'] = self._set_horizon
-        if self.settings.algorithm == 'directional':
-            self.on_change['dead_zone'] = lambda value: setattr(self.rls, 'dead_zone', value)
         self._message = Float64MultiArray(data=weights_data(self._order))
         self._message.layout.dim = [MultiArrayDimension(**weights_dimension(self._order))]
         self._message.layout.data_offset = WEIGHTS_OFFSET
@@ -123,8 +124,8 @@ class IdentifierNode(ParameterizedNode):
                 if overflow is not None:
                     self.resets += 1
                     self._last_error = str(overflow)
-                error = self.rls.prediction_error
-                self._error_sq += error * error
+                prediction_error = self.rls.prediction_error
+                self._error_sq += prediction_error * prediction_error
                 self._error_count += 1
                 if self.rls.forgot:
                     self.forgetting_samples += 1

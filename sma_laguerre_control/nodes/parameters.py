@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
-import math
-import sys
+from dataclasses import replace
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -14,58 +12,40 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
+from .schema import Param
+
 
 class ConfigurationError(Exception):
     """A node cannot start with its parameters; the message says which and why."""
 
 
-@dataclass(frozen=True)
-class Param:
-    """One parameter: declared once, with its description and range."""
-
-    name: str
-    default: Any
-    description: str
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[str, ...] = ()
-    read_only: bool = False
-    """Read-only parameters are set at start (command line or YAML) and never after."""
-
-    def descriptor(self) -> ParameterDescriptor:
-        """Return the ROS descriptor of the parameter."""
-        descriptor = ParameterDescriptor(name=self.name, description=self.description,
-                                         read_only=self.read_only)
-        if isinstance(self.default, bool):
-            descriptor.type = ParameterType.PARAMETER_BOOL
-        elif isinstance(self.default, int):
-            descriptor.type = ParameterType.PARAMETER_INTEGER
-            if self.low is not None:
-                descriptor.integer_range = [IntegerRange(
-                    from_value=int(self.low), to_value=int(self.high), step=1)]
-        elif isinstance(self.default, float):
-            descriptor.type = ParameterType.PARAMETER_DOUBLE
-            if self.low is not None:
-                descriptor.floating_point_range = [FloatingPointRange(
-                    from_value=float(self.low), to_value=float(self.high), step=0.0)]
-        elif isinstance(self.default, str):
-            descriptor.type = ParameterType.PARAMETER_STRING
-        elif isinstance(self.default, list):
-            descriptor.type = (ParameterType.PARAMETER_DOUBLE_ARRAY
-                               if not self.default or isinstance(self.default[0], float)
-                               else ParameterType.PARAMETER_STRING_ARRAY)
-        if self.choices:
-            descriptor.additional_constraints = 'one of: ' + ', '.join(self.choices)
-        return descriptor
-
-
-SHARED = (
-    Param('sample_rate', 1000.0, 'sample rate, Hz (paper: 1 kHz)', 1.0, 10000.0, read_only=True),
-    Param('time_mode', 'realtime',
-          'realtime: wall clock; lockstep: simulated time on /clock, one sample at a time',
-          choices=('realtime', 'lockstep'), read_only=True),
-)
-"""Parameters every node on the sample stream needs: set once for all (the /** of config/)."""
+def descriptor(p: Param) -> ParameterDescriptor:
+    """Return the ROS descriptor of a parameter: type, description, range, choices, access."""
+    descriptor = ParameterDescriptor(name=p.name, description=p.description,
+                                     read_only=p.read_only)
+    if p.unit:
+        descriptor.description += f' [{p.unit}]'
+    if isinstance(p.default, bool):
+        descriptor.type = ParameterType.PARAMETER_BOOL
+    elif isinstance(p.default, int):
+        descriptor.type = ParameterType.PARAMETER_INTEGER
+        if p.low is not None and p.high is not None:
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(p.low), to_value=int(p.high), step=1)]
+    elif isinstance(p.default, float):
+        descriptor.type = ParameterType.PARAMETER_DOUBLE
+        if p.low is not None and p.high is not None:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(p.low), to_value=float(p.high), step=0.0)]
+    elif isinstance(p.default, str):
+        descriptor.type = ParameterType.PARAMETER_STRING
+    elif isinstance(p.default, list):
+        descriptor.type = (ParameterType.PARAMETER_DOUBLE_ARRAY
+                           if not p.default or isinstance(p.default[0], float)
+                           else ParameterType.PARAMETER_STRING_ARRAY)
+    if p.choices:
+        descriptor.additional_constraints = 'one of: ' + ', '.join(p.choices)
+    return descriptor
 
 
 class ParameterizedNode(Node):
@@ -107,10 +87,10 @@ class ParameterizedNode(Node):
         """Declare parameters (from overrides, else defaults) and check them."""
         for p in params:
             try:
-                declared = self.declare_parameter(p.name, p.default, p.descriptor())
+                declared = self.declare_parameter(p.name, p.default, descriptor(p))
             except (InvalidParameterTypeException, InvalidParameterValueException) as error:
                 raise ConfigurationError(f'parameter {p.name}: {error}') from None
-            reason = self._check(p, declared.value)
+            reason = p.check(declared.value)
             if reason:
                 raise ConfigurationError(f'parameter {p.name}: {reason}')
             self._params[p.name] = p
@@ -123,14 +103,6 @@ class ParameterizedNode(Node):
             if reason:
                 raise ConfigurationError(reason)
 
-    @staticmethod
-    def _check(p: Param, value: Any) -> str | None:
-        if p.choices and value not in p.choices:
-            return f'{value!r} is not one of {", ".join(p.choices)}'
-        if isinstance(value, float) and not math.isfinite(value):
-            return f'{value!r} is not a finite number'
-        return None
-
     def _on_set(self, parameters: list[rclpy.parameter.Parameter]) -> SetParametersResult:
         """Validate a batch on the merged values; apply nothing (see _post_set)."""
         merged = dict(self.values)
@@ -138,7 +110,7 @@ class ParameterizedNode(Node):
             p = self._params.get(parameter.name)
             if p is None:
                 continue  # not one of ours (use_sim_time) or being declared
-            reason = self._check(p, parameter.value)
+            reason = p.check(parameter.value)
             if reason is None and not p.read_only and parameter.name not in self.on_change:
                 reason = 'this parameter cannot change while the node runs'
             if reason:
@@ -162,15 +134,3 @@ class ParameterizedNode(Node):
             apply = self.on_change.get(parameter.name)
             if apply is not None:
                 apply(parameter.value)
-
-
-def usage(node_class: type[Node], params: Sequence[Param]) -> str:
-    """Return the ``--help`` text of a node: its description and its parameters."""
-    module = sys.modules[node_class.__module__]
-    lines = [(module.__doc__ or '').strip(), '', 'parameters (--ros-args -p name:=value):']
-    for p in params:
-        bounds = f' [{p.low:g}, {p.high:g}]' if p.low is not None else ''
-        choices = f' {{{", ".join(p.choices)}}}' if p.choices else ''
-        access = ' (read-only)' if p.read_only else ''
-        lines.append(f'  {p.name} = {p.default!r}{bounds}{choices}{access}: {p.description}')
-    return '\n'.join(lines)

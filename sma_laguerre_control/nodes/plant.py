@@ -32,8 +32,12 @@ waited for (ERROR).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from functools import partial
+from operator import attrgetter, itemgetter
 import sys
 from time import monotonic
+from typing import Any, NamedTuple
 
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock as ClockMessage
@@ -41,13 +45,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
-from .parameters import ConfigurationError, Param, ParameterizedNode, SHARED
+from .parameters import ConfigurationError, ParameterizedNode
 from .process import executor_for, main_for, spin_once
 from .qos import CLOCK_QOS, SAMPLE_QOS
+from .schema import Param, SHARED
 from ..contract import (
     CLOCK, COMMAND, MEASUREMENT, RECORDER_PROGRESS, stamp_nanoseconds, VOLTAGE_LEFT, VOLTAGE_RIGHT)
 from ..core.model_rate import sample_stamp_ns
-from ..plant import AntagonisticPair, SingleWire
 from ..scenario.disturbances import load_disturbances
 from ..scenario.files import ScenarioError
 from ..scenario.rigs import load_rig
@@ -62,19 +66,43 @@ PARAMS = SHARED + (
           read_only=True),
     Param('disturbances', '', 'disturbance schedule in sim/disturbances (or a path); empty: none',
           read_only=True),
-    Param('duration', 0.0, 'stop after this much simulated time, s (0: run until stopped)',
-          0.0, 1e6, read_only=True),
+    Param('duration', 0.0, 'stop after this much simulated time (0: run until stopped)',
+          0.0, 1e6, read_only=True, unit='s'),
     Param('lockstep_timeout', 1.0, 'lockstep: wall time waited for a command before saying so '
-          'and re-publishing the sample (the wait goes on), s', 0.01, 60.0),
+          'and re-publishing the sample (the wait goes on)', 0.01, 60.0, unit='s'),
     Param('command_timeout', 0.1, 'realtime: wall time without a command after which 0 V is '
-          'applied, s', 0.002, 60.0),
+          'applied', 0.002, 60.0, unit='s'),
     Param('recorder_window', 200, 'lockstep: samples a recorder may lag behind before the plant '
           'waits for it (0: never wait)', 0, 100000, read_only=True),
     Param('wait_for_subscribers', 0, 'lockstep: start when joint_states has this many subscribers',
           0, 100, read_only=True),
-    Param('start_delay', 0.0, 'lockstep: wall time to wait after that, s (lets discovery settle)',
-          0.0, 60.0, read_only=True),
+    Param('start_delay', 0.0, 'lockstep: wall time to wait after that (lets discovery settle)',
+          0.0, 60.0, read_only=True, unit='s'),
 )
+
+
+class Wiring(NamedTuple):
+    """How an actuator with so many channels (``Actuator.channels``) meets the graph."""
+
+    topics: tuple[str, ...]
+    """The command topic of each channel, in the order ``apply`` takes the voltages."""
+    name: str
+    """Its joint name in joint_states, unless ``actuator_name`` gives one."""
+    signed: Callable[[Sequence[float]], float]
+    """The signed command the voltages stand for (``effort``): what ``split`` made them from."""
+    values: tuple[tuple[str, Callable[[Any], float]], ...]
+    """Diagnostic values of the rig's own state: (key, getter)."""
+
+
+WIRING = {
+    1: Wiring((COMMAND,), 'wire', itemgetter(0),
+              (('temperature degC', attrgetter('temperature')),
+               ('current A', attrgetter('current')))),
+    2: Wiring((VOLTAGE_LEFT, VOLTAGE_RIGHT), 'slider', lambda voltages: voltages[1] - voltages[0],
+              (('left temperature degC', attrgetter('left.temperature')),
+               ('right temperature degC', attrgetter('right.temperature')))),
+}
+"""Rig A takes voltage_command; rig B the split's voltage_left and voltage_right."""
 
 
 class PlantNode(ParameterizedNode):
@@ -90,17 +118,17 @@ class PlantNode(ParameterizedNode):
             self._schedule = load_disturbances(v['disturbances']) if v['disturbances'] else None
         except ScenarioError as error:
             raise ConfigurationError(str(error)) from None
-        self._pair = rig.kind == 'antagonistic'
-        self.rig = AntagonisticPair(rig) if self._pair else SingleWire(rig)
+        self.rig = rig.build()  # an Actuator: its channels, apply(voltages, dt)
+        self._wiring = WIRING[self.rig.channels]
         # Disturbance inputs, defaults from the rig file, changeable while running.
         self.declare((
             Param('ambient_temperature', rig.ambient.temperature,
-                  'ambient temperature, degC (default: the rig file); may change', -40.0, 80.0),
+                  'ambient temperature (default: the rig file)', -40.0, 80.0, unit='degC'),
             Param('air_speed', rig.ambient.air_speed,
-                  'air speed at the wire, m/s (default: the rig file); may change', 0.0, 20.0)))
+                  'air speed at the wire (default: the rig file)', 0.0, 20.0, unit='m/s')))
         for name in ('ambient_temperature', 'air_speed'):
             setattr(self.rig, name, self.values[name])
-            self.on_change[name] = lambda value, name=name: setattr(self.rig, name, value)
+            self.on_change[name] = partial(setattr, self.rig, name)
         self.on_change['lockstep_timeout'] = lambda value: None
         self._command_timeout = self.values['command_timeout']  # read per sample: kept here
         self.on_change['command_timeout'] = lambda value: setattr(self, '_command_timeout', value)
@@ -110,7 +138,7 @@ class PlantNode(ParameterizedNode):
         self.lockstep = v['time_mode'] == 'lockstep'
         self._duration = v['duration']
         self._message = JointState()
-        self._message.name = [v['actuator_name'] or ('slider' if self._pair else 'wire')]
+        self._message.name = [v['actuator_name'] or self._wiring.name]
         self._message.position = [0.0]
         self._message.velocity = [0.0]
         self._message.effort = [0.0]
@@ -118,17 +146,14 @@ class PlantNode(ParameterizedNode):
         self._clock_publisher = (self.create_publisher(ClockMessage, CLOCK, CLOCK_QOS)
                                  if self.lockstep else None)
         self._clock_message = ClockMessage()
-        # Commands: rig A takes voltage_command, rig B the split's voltage_left/right.
-        self._command = [0.0, 0.0]  # [left or single, right]
-        self._fresh = [False, False]
-        if self._pair:
-            self.create_subscription(Float64, VOLTAGE_LEFT,
-                                     lambda m: self._on_command(0, m.data), SAMPLE_QOS)
-            self.create_subscription(Float64, VOLTAGE_RIGHT,
-                                     lambda m: self._on_command(1, m.data), SAMPLE_QOS)
-        else:
-            self.create_subscription(Float64, COMMAND,
-                                     lambda m: self._on_command(0, m.data), SAMPLE_QOS)
+        # Commands: the latest voltage of each channel, and whether it answers this sample.
+        channels = self.rig.channels
+        self._command = [0.0] * channels
+        self._fresh = [False] * channels
+        self._no_command = [0.0] * channels  # copied in (no allocation per sample)
+        self._unanswered = [False] * channels
+        for index, topic in enumerate(self._wiring.topics):
+            self.create_subscription(Float64, topic, partial(self._on_command, index), SAMPLE_QOS)
         self.samples = 0
         self.clamped = 0
         self.timeouts = 0
@@ -136,7 +161,7 @@ class PlantNode(ParameterizedNode):
         self.missed = 0
         self.command_timeouts = 0
         self._applied = 0.0
-        self._last_tick = None
+        self._last_tick: float | None = None
         self._max_period = 0.0
         self._done = False
         self._dt_ns = int(round(self.dt * 1e9))
@@ -156,7 +181,8 @@ class PlantNode(ParameterizedNode):
             f'{rig.name} ({rig.path}) in {v["time_mode"]} mode at {v["sample_rate"]:g} Hz')
 
     # Commands -----------------------------------------------------------------------------
-    def _on_command(self, index: int, value: float) -> None:
+    def _on_command(self, index: int, message: Float64) -> None:
+        value = message.data
         if not 0.0 <= value <= self.limit:  # NaN fails both comparisons
             self.clamped += 1
             value = 0.0 if not value >= 0.0 else self.limit
@@ -172,7 +198,7 @@ class PlantNode(ParameterizedNode):
         self._recorded_ns = stamp_nanoseconds(message.stamp)
 
     def _answered(self) -> bool:
-        return self._fresh[0] and (self._fresh[1] or not self._pair)
+        return False not in self._fresh  # every channel has its command for this sample
 
     # Samples ------------------------------------------------------------------------------
     def _step_rig(self) -> float:
@@ -180,20 +206,15 @@ class PlantNode(ParameterizedNode):
         t = self.samples * self.dt
         if self._schedule is not None:
             self._schedule.apply(self.rig, t)
-        if self._pair:
-            left, right = self._command
-            x = self.rig.step(left, right, self.dt)
-            self._applied = right - left
-        else:
-            x = self.rig.step(self._command[0], self.dt)
-            self._applied = self._command[0]
+        x = self.rig.apply(self._command, self.dt)
+        self._applied = self._wiring.signed(self._command)
         self.samples += 1
         return x
 
     def _apply_and_measure(self) -> None:
         """Apply the held command over one period and publish the resulting sample."""
         x = self._step_rig()
-        self._fresh[0] = self._fresh[1] = False
+        self._fresh[:] = self._unanswered
         self._publish_sample(x)
 
     def _publish_sample(self, x: float) -> None:
@@ -203,7 +224,8 @@ class PlantNode(ParameterizedNode):
             stamp = message.header.stamp
             stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
             self._clock_message.clock = stamp
-            self._clock_publisher.publish(self._clock_message)
+            if self._clock_publisher is not None:  # lockstep always has one
+                self._clock_publisher.publish(self._clock_message)
         else:  # on the grid of sample periods from the start, in wall-clock time
             nanoseconds = self._start_wall_ns + self.samples * self._dt_ns
             stamp = message.header.stamp
@@ -239,7 +261,7 @@ class PlantNode(ParameterizedNode):
                 self.command_timeouts += 1
                 self.get_logger().error(
                     f'no command for {self._command_timeout:g} s: applying 0 V')
-            self._command[0] = self._command[1] = 0.0
+            self._command[:] = self._no_command
         for _ in range(due - 1):
             self._step_rig()
         self._apply_and_measure()
@@ -266,7 +288,7 @@ class PlantNode(ParameterizedNode):
                 return
         window = self.values['recorder_window']
         self._wait_recorder = window > 0 and self.count_publishers(RECORDER_PROGRESS) > 0
-        self._fresh[0] = self._fresh[1] = False  # nothing before sample 0 answers it
+        self._fresh[:] = self._unanswered  # nothing before sample 0 answers it
         self._publish_sample(self.rig.displacement)  # sample 0: the rig at rest
         sent = monotonic()
         said = False
@@ -337,11 +359,8 @@ class PlantNode(ParameterizedNode):
                   'clamped commands': self.clamped, 'lockstep timeouts': self.timeouts,
                   'late samples': self.late, 'max period s': self._max_period,
                   'air speed m/s': rig.air_speed, 'ambient degC': rig.ambient_temperature}
-        if self._pair:
-            values.update({'left temperature degC': rig.left.temperature,
-                           'right temperature degC': rig.right.temperature})
-        else:
-            values.update({'temperature degC': rig.temperature, 'current A': rig.current})
+        for key, value in self._wiring.values:
+            values[key] = value(rig)
         return level, message, values
 
 

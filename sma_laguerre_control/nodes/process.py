@@ -9,7 +9,7 @@ import os
 import signal
 import sys
 import threading
-from typing import Any
+from typing import Any, cast
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -17,7 +17,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from .parameters import ConfigurationError, usage
+from .parameters import ConfigurationError
+from .schema import usage
 
 
 _STOP = threading.Event()
@@ -91,17 +92,20 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     """
     argv = sys.argv[1:] if args is None else list(args)
     if argv and argv[0] in ('-h', '--help'):
-        print(usage(node_class, getattr(node_class, 'PARAMS', ())))
+        description = sys.modules[node_class.__module__].__doc__ or ''
+        print(usage(description, getattr(node_class, 'PARAMS', ())))
         return 0
     faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # rclpy takes a list only (a tuple raises TypeError); the callers pass a list or None.
+    rclpy.init(args=cast('list[str] | None', args),
+               signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 1  # until the node has run and stopped as it should (an exception keeps it)
     try:
-        node = node_class()
+        node = node_class()  # type: ignore[call-arg]  # the node classes take no argument
         runner = getattr(node, 'run', None)
         if runner is not None:
             runner()

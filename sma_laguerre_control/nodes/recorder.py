@@ -36,6 +36,7 @@ never falls far behind (backpressure).
 from __future__ import annotations
 
 from datetime import datetime
+from functools import partial
 import importlib
 import os
 from pathlib import Path
@@ -51,8 +52,9 @@ from rosbags.typesys import get_typestore, Stores
 from std_msgs.msg import Header
 
 from .diagnostics import Diagnostics, OK, WARN
-from .parameters import ConfigurationError, Param, ParameterizedNode
+from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
+from .schema import Param
 from ..contract import MEASUREMENT, PROGRESS, RECORDED, RECORDED_OPTIONAL
 
 DEFAULT_TOPICS = list(RECORDED)
@@ -205,8 +207,7 @@ class RecorderNode(ParameterizedNode):
             self._connections[topic] = connection
             self.counts[topic] = 0
             self._raw_subscriptions.append(self.create_subscription(
-                cls, topic, lambda data, topic=topic, connection=connection:
-                self._write(topic, connection, data), qos, raw=True))
+                cls, topic, partial(self._write, topic, connection), qos, raw=True))
 
     def _write(self, topic: str, connection: Any, data: bytes) -> None:
         if self._closed:

@@ -24,14 +24,16 @@ from __future__ import annotations
 
 import math
 import sys
+from typing import Any
 
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .diagnostics import Diagnostics, OK
-from .parameters import ConfigurationError, Param, ParameterizedNode, SHARED
+from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import LATCHED_QOS, SAMPLE_QOS
+from .schema import Param, SHARED
 from ..contract import MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds
 from ..scenario.files import ScenarioError
 from ..scenario.references import load_reference, ReferenceProfile
@@ -39,15 +41,14 @@ from ..scenario.references import load_reference, ReferenceProfile
 PARAMS = (
     Param('profile', 'variable_steps', 'reference profile in sim/references, or a path',
           read_only=True),
-    Param('levels', [0.0], 'a list of step levels, m; overrides profile unless [0.0]',
-          read_only=True),
-    Param('step_duration', 30.0, 'duration of each step of levels, s', 1e-3, 1e5,
-          read_only=True),
+    Param('levels', [0.0], 'a list of step levels; overrides profile unless [0.0]',
+          read_only=True, unit='m'),
+    Param('step_duration', 30.0, 'duration of each step of levels', 1e-3, 1e5,
+          read_only=True, unit='s'),
     Param('scale', 1.0, 'reference = scale * profile + offset', -100.0, 100.0, read_only=True),
-    Param('offset', 0.0, 'reference = scale * profile + offset, m', -0.1, 0.1, read_only=True),
-    Param('sample_rate', 1000.0, 'sample rate, Hz (to look one sample ahead)', 1.0, 10000.0,
-          read_only=True),
-) + tuple(p for p in SHARED if p.name == 'time_mode')
+    Param('offset', 0.0, 'reference = scale * profile + offset', -0.1, 0.1, read_only=True,
+          unit='m'),
+) + SHARED
 
 
 class ReferenceGeneratorNode(ParameterizedNode):
@@ -71,7 +72,7 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self._publisher = self.create_publisher(Float64, REFERENCE, LATCHED_QOS)
         self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
         self._dt_ns = int(round(1e9 / v['sample_rate']))
-        self._stamped = None
+        self._stamped: Any = None  # the JointState to publish in lockstep mode
         if v['time_mode'] == 'lockstep':
             self._stamped = JointState(name=['reference'], position=[0.0])
             self._stamped_publisher = self.create_publisher(

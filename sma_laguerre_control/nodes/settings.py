@@ -19,14 +19,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import fields, replace
 from typing import Any
 
-from .parameters import Param, SHARED
+from .schema import Param, SHARED
 from ..core.loop import ALGORITHMS, LoopSettings, model_pole, profile, PROFILES, PROJECTIONS
 from ..core.model_input import ModelInput
 from ..core.sample_guard import GuardSettings
 
 CONTROL_PROFILE = Param('control_profile', 'robust',
                         'robust (the default: README, "Profiles") or paper (the article '
-                        'literally); the defaults of the parameters below',
+                        'literally); the defaults of the controller settings',
                         choices=tuple(PROFILES), read_only=True)
 
 SETTINGS = tuple(f.name for f in fields(LoopSettings) if f.name != 'identify')
@@ -35,71 +35,97 @@ UNSET = {'laguerre_time_constant': 0.0, 'model_period': 0.0, 'static_gain': 0.0,
          'initial_weights': [0.0], 'laguerre_pole': 0.9, 'identification_error_bound': 0.0}
 """The ROS value that stands for None (for laguerre_pole: the paper's 0.9, unused then)."""
 
+
+def to_ros(name: str, value: Any) -> Any:
+    """Return the ROS parameter value of a LoopSettings value (None as UNSET)."""
+    if value is None:
+        return UNSET[name]
+    if name == 'initial_weights':
+        return [float(v) for v in value]
+    return value
+
+
+def setting(name: str, description: str, unit: str = '', low: float | None = None,
+            high: float | None = None, choices: tuple[str, ...] = (),
+            read_only: bool = True) -> Param:
+    """Return the parameter of a ``LoopSettings`` field: its default is the robust profile's."""
+    return Param(name, to_ros(name, getattr(LoopSettings(), name)), description, low, high,
+                 choices, read_only, unit=unit)
+
+
 MODEL = (
-    Param('laguerre_pole', 0.9, 'Laguerre pole a at the model period, used when '
-          'laguerre_time_constant is 0 (paper Table 1: 0.9)', -0.999, 0.999, read_only=True),
-    Param('laguerre_time_constant', 5.0, 'Laguerre pole as a time constant tau, s: '
-          'a = exp(-model period / tau); 0: use laguerre_pole', 0.0, 1e4, read_only=True),
-    Param('laguerre_order', 5, 'number of Laguerre filters N (paper: 2 or 5)', 1, 20,
-          read_only=True),
-    Param('model_period', 0.01, 'period of the Laguerre model, identifier and law, s, a whole '
-          'number of sample periods; 0: the sample period', 0.0, 10.0, read_only=True),
-    Param('average_output', True, 'use the mean measurement over the model period (else the '
-          'last one)', read_only=True),
-    Param('model_input', 'voltage', 'model input: voltage, or signed squared voltage',
-          choices=tuple(m.value for m in ModelInput), read_only=True),
-    Param('prediction_horizon', 3, 'Hp, in model periods (paper: 3, 15, 30 samples)', 1, 10000),
-    Param('gain_sign', 1.0, 'expected sign of the plant gain: +1.0 or -1.0', -1.0, 1.0,
-          read_only=True),
-    Param('static_gain', 1.4e-3, 'static gain of the initial model, m/V (tune gives it); 0: '
-          'initial_weights', -1.0, 1.0, read_only=True),
-    Param('initial_weights', [0.0], 'c0 (N values), used when static_gain is 0; [0.0]: the '
-          'paper default (1e-3 in c0[0], zeros elsewhere)', read_only=True),
+    setting('laguerre_pole', 'Laguerre pole a at the model period, used when '
+            'laguerre_time_constant is 0 (paper Table 1: 0.9)', '', -0.999, 0.999),
+    setting('laguerre_time_constant', 'Laguerre pole as a time constant tau: '
+            'a = exp(-model period / tau); 0: use laguerre_pole', 's', 0.0, 1e4),
+    setting('laguerre_order', 'number of Laguerre filters N (paper: 2 or 5)', '', 1, 20),
+    setting('model_period', 'period of the Laguerre model, identifier and law, a whole number '
+            'of sample periods; 0: the sample period', 's', 0.0, 10.0),
+    setting('average_output', 'use the mean measurement over the model period (else the last '
+            'one)'),
+    setting('model_input', 'model input: voltage, or signed squared voltage',
+            choices=tuple(m.value for m in ModelInput)),
+    setting('prediction_horizon', 'Hp, in model periods (paper: 3, 15, 30 samples)', '', 1,
+            10000, read_only=False),
+    setting('gain_sign', 'expected sign of the plant gain: +1.0 or -1.0', '', -1.0, 1.0),
+    setting('static_gain', 'static gain of the initial model (tune gives it; m/V^2 for the '
+            'squared model input); 0: initial_weights', 'm/V', -1.0, 1.0),
+    setting('initial_weights', 'c0 (N values), used when static_gain is 0; [0.0]: the paper '
+            'default (1e-3 in c0[0], zeros elsewhere)'),
 )
 """The settings the identifier and the controller share (set once, under /** in config/)."""
 
 IDENTIFIER = (
-    Param('algorithm', 'directional', 'directional (DF-RLS, the paper) or exponential forgetting',
-          choices=ALGORITHMS, read_only=True),
-    Param('forgetting_factor', 0.5, 'lambda (paper: 0.5 for DF-RLS, 0.99 for exponential)',
-          0.01, 1.0),
-    Param('dead_zone', 1e-3, 'DF-RLS dead zone eta on the regressor norm (paper: 1e-3)',
-          0.0, 1e3),
-    Param('initial_covariance', 1e5, 'P(0) = p0 I (paper: 1e5)', 1e-6, 1e12, read_only=True),
-    Param('projection', 'covariance', 'covariance: keep the Phi and static gain of the model on '
-          'the side of the plant (README, Profiles); none: the paper', choices=PROJECTIONS,
-          read_only=True),
-    Param('projection_floor', 0.01, 'floor on gain_sign Phi, share of that of the initial model',
-          1e-6, 1.0, read_only=True),
-    Param('static_gain_floor', 0.1, 'floor on gain_sign times the static gain, share of that of '
-          'the initial model', 1e-6, 1.0, read_only=True),
-    Param('leakage', 1e-3, 'share by which each update pulls the weights towards the initial '
-          'ones (0: none, the paper)', 0.0, 0.5),
-    Param('identification_error_bound', 0.01, 'a-priori errors beyond this, m, never reach P '
-          'and C (skipped, counted; 100 in a row reset the identifier); 0: off (the paper)',
-          0.0, 1.0, read_only=True),
+    setting('algorithm', 'directional (DF-RLS, the paper) or exponential forgetting',
+            choices=ALGORITHMS),
+    setting('forgetting_factor', 'lambda (paper: 0.5 for DF-RLS, 0.99 for exponential)', '',
+            0.01, 1.0, read_only=False),
+    setting('dead_zone', 'DF-RLS dead zone eta on the regressor norm (paper: 1e-3)', '', 0.0,
+            1e3, read_only=False),
+    setting('initial_covariance', 'P(0) = p0 I (paper: 1e5)', '', 1e-6, 1e12),
+    setting('projection', 'covariance: keep the Phi and static gain of the model on the side of '
+            'the plant (README, Profiles); none: the paper', choices=PROJECTIONS),
+    setting('projection_floor', 'floor on gain_sign Phi, share of that of the initial model', '',
+            1e-6, 1.0),
+    setting('static_gain_floor', 'floor on gain_sign times the static gain, share of that of the '
+            'initial model', '', 1e-6, 1.0),
+    setting('leakage', 'share by which each update pulls the weights towards the initial ones '
+            '(0: none, the paper)', '', 0.0, 0.5, read_only=False),
+    setting('identification_error_bound', 'a-priori errors beyond this never reach P and C '
+            '(skipped, counted; 100 in a row reset the identifier); 0: off (the paper)', 'm',
+            0.0, 1.0),
 )
 """The identifier's own settings."""
+
+CONTROLLER = (
+    setting('control_weight', 'r of eq. 21 (paper: 0, 1e-4, 1e-2)', '', 0.0, 1e6,
+            read_only=False),
+    setting('voltage_min', 'lower command limit (rig B: -3)', 'V', -48.0, 48.0, read_only=False),
+    setting('voltage_max', 'upper command limit', 'V', -48.0, 48.0, read_only=False),
+    setting('hold_command', 'hold the command between model ticks; false: the law at every '
+            'sample, from the latest measurement and the state of the last tick'),
+)
+"""The controller's own settings."""
 
 _GUARD = GuardSettings()
 GUARD = (
     Param('measurement_min', _GUARD.measurement_min, 'sample guard: lowest physical '
-          'measurement, m (rig B: -0.003)', -1.0, 1.0, read_only=True),
+          'measurement (rig B: -0.003)', -1.0, 1.0, read_only=True, unit='m'),
     Param('measurement_max', _GUARD.measurement_max, 'sample guard: highest physical '
-          'measurement, m (rig B: 0.003)', -1.0, 1.0, read_only=True),
-    Param('max_step', _GUARD.max_step, 'sample guard: largest change in one sample, m (the '
-          'simulated wire: 1.2e-5)', 1e-9, 1.0, read_only=True),
-    Param('input_limit', _GUARD.input_limit, 'sample guard: largest plausible |effort|, V',
-          1e-3, 1e3, read_only=True),
+          'measurement (rig B: 0.003)', -1.0, 1.0, read_only=True, unit='m'),
+    Param('max_step', _GUARD.max_step, 'sample guard: largest change in one sample (the '
+          'simulated wire: 1.2e-5)', 1e-9, 1.0, read_only=True, unit='m'),
+    Param('input_limit', _GUARD.input_limit, 'sample guard: largest plausible |effort|', 1e-3,
+          1e3, read_only=True, unit='V'),
     Param('fault_samples', _GUARD.fault_samples, 'sample guard: consecutive bad samples that '
           'make a sensor fault (0 V)', 1, 100000, read_only=True),
     Param('recovery_samples', _GUARD.recovery_samples, 'sample guard: consecutive good '
           'samples that end a sensor fault', 1, 100000, read_only=True),
     Param('stuck_time', _GUARD.stuck_time, 'sample guard: bit-identical measurements for this '
-          'long while the input moves are a stuck sensor, s (0: off)', 0.0, 3600.0,
-          read_only=True),
+          'long while the input moves are a stuck sensor (0: off)', 0.0, 3600.0,
+          read_only=True, unit='s'),
     Param('stuck_input', _GUARD.stuck_input, 'sample guard: the input change that makes '
-          'identical measurements a stuck sensor, V', 0.0, 1e3, read_only=True),
+          'identical measurements a stuck sensor', 0.0, 1e3, read_only=True, unit='V'),
 )
 """The sample guard (``sample_guard``): the identifier and the controller run the same one, so
 these are set once, under /** in config/."""
@@ -120,25 +146,10 @@ def describe(profile_name: str, settings: LoopSettings, period: float, dt: float
             f'projection {settings.projection}, leakage {settings.leakage:g}')
 
 
-def to_ros(name: str, value: Any) -> Any:
-    """Return the ROS parameter value of a LoopSettings value (None as UNSET)."""
-    if value is None:
-        return UNSET[name]
-    if name == 'initial_weights':
-        return [float(v) for v in value]
-    return value
-
-
 def profile_defaults(name: str) -> dict[str, Any]:
     """Return {parameter: default} of a profile, for the parameters of SETTINGS."""
     settings = profile(name)
     return {param: to_ros(param, getattr(settings, param)) for param in SETTINGS}
-
-
-def with_defaults(params: Sequence[Param], defaults: Mapping[str, Any]) -> tuple[Param, ...]:
-    """Return the parameters with the given defaults in place of their own."""
-    return tuple(replace(p, default=defaults[p.name]) if p.name in defaults else p
-                 for p in params)
 
 
 def loop_settings(values: Mapping[str, Any]) -> LoopSettings:
@@ -171,11 +182,6 @@ def loop_settings(values: Mapping[str, Any]) -> LoopSettings:
     return replace(base, **changes)
 
 
-_ROBUST = profile_defaults('robust')
-MODEL = with_defaults(MODEL, _ROBUST)
-IDENTIFIER = with_defaults(IDENTIFIER, _ROBUST)
-
-
 def _cell(value: Any) -> str:
     return f'`{value!r}`'
 
@@ -200,26 +206,102 @@ def readme_tables() -> dict[str, str]:
 
 def parameter_table(params: Sequence[Param], profiles: bool = False) -> str:
     """
-    Return a README table of parameters: name, default, range, changeable, description.
+    Return a README table of parameters: name, default, unit, range, changeable, description.
 
     With ``profiles``, the default is the robust profile's and a column gives the paper's
     (test_readme.py checks that the README holds these tables as generated).
     """
     paper = profile_defaults('paper')
     head = '| parameter | default |' + (' paper profile |' if profiles else '') + (
-        ' range / choices | changeable | description |')
+        ' unit | range / choices | changeable | description |')
     lines = [head, '|' + '---|' * (head.count('|') - 1)]
     for p in params:
-        if p.choices:
-            bounds = ', '.join(p.choices)
-        elif p.low is not None:
-            bounds = f'{p.low:g} .. {p.high:g}'
-        else:
-            bounds = ''
         row = f'| `{p.name}` | {_cell(p.default)} |'
         if profiles:
             differs = p.name in paper and paper[p.name] != p.default
             row += f' {_cell(paper[p.name]) if differs else "same"} |'
-        row += f' {bounds} | {"no" if p.read_only else "yes"} | {p.description} |'
+        description = p.description.replace('|', '\\|')
+        row += (f' {p.unit} | {p.bounds} | {"no" if p.read_only else "yes"} | '
+                f'{description} |')
         lines.append(row)
     return '\n'.join(lines)
+
+
+NODES = ('plant', 'identifier', 'controller', 'antagonistic_split', 'reference_generator',
+         'recorder')
+"""The package's nodes, by their executable (and default node) name."""
+
+
+def node_params() -> dict[str, tuple[Param, ...]]:
+    """Return the declared parameters of every node, by node name."""
+    import importlib
+    return {name: tuple(importlib.import_module(f'{__package__}.{name}').PARAMS)
+            for name in NODES}
+
+
+def _declaration(section: str, name: str, params: Mapping[str, tuple[Param, ...]]) -> Param:
+    """Return the declaration of parameter ``name`` in a config section (a node, or /**)."""
+    nodes = params if section == '/**' else {section: params.get(section, ())}
+    found = {p for ps in nodes.values() for p in ps if p.name == name}
+    if len(found) != 1:
+        where = 'any node' if section == '/**' else section
+        raise ValueError(f'{name}: declared {len(found)} times in {where} '
+                         '(a config key must be one parameter)')
+    return found.pop()
+
+
+def render_config(text: str, params: Mapping[str, tuple[Param, ...]] | None = None) -> str:
+    """
+    Return a ROS parameter file with the comment of every key regenerated from its ``Param``.
+
+    Kept as written: the header (comment lines before the first section), blank lines, the
+    sections, each key's value, and a note after the value (``key: value  # note``) for what
+    is particular to the file (where a value comes from). Every other comment line inside a
+    section is the generated description of the key below it.
+    """
+    params = node_params() if params is None else params
+    out: list[str] = []
+    section = ''
+    for line in text.split('\n'):
+        stripped = line.strip()
+        indent = line[:len(line) - len(line.lstrip())]
+        if not section and (not stripped or stripped.startswith('#')):
+            out.append(line)  # the header
+        elif not indent and stripped.endswith(':'):
+            section = stripped[:-1]
+            out.append(line)
+        elif stripped.startswith('#') and indent:
+            continue  # a generated comment: written again below
+        elif stripped and ':' in stripped and len(indent) >= 4:
+            name = stripped.split(':', 1)[0]
+            out += _declaration(section, name, params).comment(indent)
+            out.append(line.rstrip())
+        else:
+            out.append(line.rstrip())
+    return '\n'.join(out)
+
+
+def _write_generated() -> None:
+    """Rewrite the README's parameter tables and the comments of config/ from the schema."""
+    from ..resources import package_directory
+    root = package_directory('config', 'single_wire.yaml').parent
+    for path in sorted((root / 'config').glob('*.yaml')):
+        path.write_text(render_config(path.read_text()))
+    readme = root / 'README.md'
+    lines = readme.read_text().split('\n')
+    for group, table in readme_tables().items():
+        rows = table.split('\n')
+        first = rows[2].split('|')[1]
+        starts = [i for i in range(len(lines) - 2) if lines[i].startswith('| parameter |')
+                  and lines[i + 2].split('|')[1] == first]
+        if len(starts) != 1:
+            raise SystemExit(f'README: no single table for {group} (starting with {first})')
+        end = starts[0]
+        while end < len(lines) and lines[end].startswith('|'):
+            end += 1
+        lines[starts[0]:end] = rows
+    readme.write_text('\n'.join(lines))
+
+
+if __name__ == '__main__':
+    _write_generated()

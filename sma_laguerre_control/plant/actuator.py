@@ -20,6 +20,8 @@ class Actuator(Protocol):
     """Number of voltage inputs: 1 (one wire), 2 (the antagonistic pair: left, right)."""
     supply_limit: float
     velocity: float
+    time: float
+    """Simulated time since the start, s (what disturbance schedules follow)."""
 
     def apply(self, voltages: Sequence[float], dt: float) -> float:
         """Apply ``channels`` voltages (V) for dt seconds; return the displacement (m)."""

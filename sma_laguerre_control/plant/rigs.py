@@ -47,15 +47,25 @@ class Ambient:
 class RigParameters(Protocol):
     """What a rig is made from (``scenario.Rig`` is one): its kind, wire, ambient, drive."""
 
-    kind: str
-    wire: WireParameters
-    ambient: Ambient
-    supply_limit: float
-    load_mass: float
-    prestrain: float
-    initial_stress: float
-    spring_stiffness: float
-    spring_rest_position: float
+    # Read-only (properties), so that a frozen dataclass such as scenario.Rig is one.
+    @property
+    def kind(self) -> str: ...
+    @property
+    def wire(self) -> WireParameters: ...
+    @property
+    def ambient(self) -> Ambient: ...
+    @property
+    def supply_limit(self) -> float: ...
+    @property
+    def load_mass(self) -> float: ...
+    @property
+    def prestrain(self) -> float: ...
+    @property
+    def initial_stress(self) -> float: ...
+    @property
+    def spring_stiffness(self) -> float: ...
+    @property
+    def spring_rest_position(self) -> float: ...
 
 
 class _Rig:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import Any
 
 from .files import checked_number, read_document, ScenarioError, Spec
 
@@ -75,7 +76,7 @@ def load_reference(name: str | os.PathLike[str],
     for key in document:
         if key not in allowed:
             raise ScenarioError(f'{path}: unknown key {key!r} for a {profile} profile')
-    values = {}
+    values: dict[str, Any] = {}
     for key, spec in _REFERENCE_KEYS[profile].items():
         if key not in document:
             raise ScenarioError(f'{path}: missing key {key}')

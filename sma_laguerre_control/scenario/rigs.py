@@ -180,7 +180,7 @@ def load_rig(name: str | os.PathLike[str], sim: str | os.PathLike[str] | None = 
         path = sim_directory(sim) / 'rigs' / f'{name}.yaml'
     kind, values, sources = _validated(path, read_yaml(path))
     _check_consistency(path, values['wire'])
-    rig = {
+    rig: dict[str, Any] = {
         'kind': kind, 'name': path.stem, 'path': path,
         'wire': WireParameters(**values['wire']),
         'ambient': Ambient(**values['ambient']),

@@ -1,0 +1,62 @@
+"""config/ and --help come from the parameter declarations (nodes.schema), entry by entry."""
+
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+from sma_laguerre_control.nodes.graph import executable
+from sma_laguerre_control.nodes.schema import Param, usage
+from sma_laguerre_control.nodes.settings import node_params, render_config
+import yaml
+
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+FILES = sorted(CONFIG.glob('*.yaml'))
+
+
+@pytest.mark.parametrize('path', FILES, ids=[p.name for p in FILES])
+def test_config_comments_are_the_generated_ones(path):
+    # Regenerate with: python -m sma_laguerre_control.nodes.settings
+    assert render_config(path.read_text()) == path.read_text()
+
+
+@pytest.mark.parametrize('path', FILES, ids=[p.name for p in FILES])
+def test_config_values_are_valid_for_their_declaration(path):
+    params = node_params()
+    for section, body in yaml.safe_load(path.read_text()).items():
+        nodes = params if section == '/**' else {section: params[section]}
+        for name, value in body['ros__parameters'].items():
+            found = {p for ps in nodes.values() for p in ps if p.name == name}
+            assert len(found) == 1, f'{path.name}: {section}.{name} is not one parameter'
+            p = found.pop()
+            assert type(value) is type(p.default), f'{path.name}: {name}: {value!r}'
+            assert p.check(value) is None, f'{path.name}: {name}: {p.check(value)}'
+            if p.low is not None:
+                assert p.low <= value <= p.high, f'{path.name}: {name} = {value!r}'
+
+
+def test_a_changed_description_changes_the_config():
+    # The check above can fail: a declaration that differs from the file's comment.
+    params = node_params()
+    changed = {name: tuple(Param(p.name, p.default, p.description + ' (changed)', p.low, p.high,
+                                 p.choices, p.read_only, unit=p.unit) for p in ps)
+               for name, ps in params.items()}
+    text = (CONFIG / 'single_wire.yaml').read_text()
+    assert render_config(text, changed) != text
+
+
+def test_a_key_that_is_no_parameter_is_refused():
+    with pytest.raises(ValueError, match='declared 0 times'):
+        render_config('plant:\n  ros__parameters:\n    rigg: single_wire\n')
+
+
+@pytest.mark.parametrize('node', sorted(node_params()))
+def test_help_lists_every_parameter_as_declared(node):
+    params = node_params()[node]
+    done = subprocess.run([executable(node), '--help'], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    module = sys.modules[f'sma_laguerre_control.nodes.{node}']
+    assert done.stdout.strip() == usage(module.__doc__ or '', params).strip()
+    for p in params:
+        assert p.help_line() in done.stdout.splitlines(), p.name
