@@ -189,7 +189,10 @@ def test_profiles_and_settings_are_checked():
                        ({'static_gain': -1e-3}, 'right side'),
                        ({'projection': 'euclidean'}, 'projection'),
                        ({'projection_floor': 2.0}, 'floors'),
-                       ({'model_period': 0.0105}, 'model period')):
+                       ({'model_period': 0.0105}, 'model period'),
+                       ({'static_gain': None, 'initial_weights': 5.0},
+                        r'5 finite numbers.*\[5\.0\]'),
+                       ({'static_gain': None, 'initial_weights': [1e-3, 0, 0]}, '5 finite')):
         with pytest.raises(ValueError, match=match):
             ClosedLoop(profile('robust', **bad))
 

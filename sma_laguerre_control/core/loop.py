@@ -20,7 +20,6 @@ With the paper profile this is, to the bit, ``l_k = A l_(k-1) + B m(u_(k-1))``,
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 import math
 from typing import Any, cast, Protocol
@@ -169,8 +168,7 @@ def prior_weights(settings: LoopSettings, dt: float) -> FloatArray:
     weights = np.array(settings.initial_weights, dtype=float).reshape(-1)
     if weights.shape != (settings.laguerre_order,) or not np.all(np.isfinite(weights)):
         raise ValueError(f'initial_weights (c0) must be {settings.laguerre_order} finite numbers, '
-                         'one per Laguerre weight, got '
-                         f'{list(cast(Iterable[float], settings.initial_weights))!r}')
+                         f'one per Laguerre weight, got {weights.tolist()!r}')
     return weights
 
 
