@@ -31,3 +31,22 @@ def probe(domain_id):
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def call(spin, client, request, attempts=3, seconds=10.0):
+    """
+    Return the response of a service call, asking again if no response comes.
+
+    Right after discovery, Fast DDS may drop a service's response: the server answers before it
+    has matched the client's response reader, waits for the match, times out ("failed to send
+    response (timeout): client will not receive response"; ros2/rclcpp#2760,
+    ros2/rmw_fastrtps#706). Seen here once, in a fresh-clone run. The same request is asked
+    again; a server that never answers still fails the test.
+    """
+    assert client.wait_for_service(timeout_sec=seconds), client.srv_name
+    for _ in range(attempts):
+        future = client.call_async(request)
+        if spin(seconds, future.done):
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f'{client.srv_name}: no response to {attempts} requests')

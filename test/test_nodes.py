@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-from ros_probe import probe
+from ros_probe import call, probe
 from sensor_msgs.msg import JointState
 from sma_laguerre_control import analysis
 from sma_laguerre_control.cli import analyze
@@ -364,7 +364,6 @@ def test_lockstep_pauses_loudly_when_the_reference_generator_dies(tmp_path):
 
 def set_parameters(node, spin, target, values):
     client = node.create_client(SetParameters, f'/{target}/set_parameters')
-    assert client.wait_for_service(timeout_sec=10.0)
     request = SetParameters.Request()
     for name, value in values:
         if isinstance(value, int):
@@ -372,9 +371,7 @@ def set_parameters(node, spin, target, values):
         else:
             kind = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         request.parameters.append(Parameter(name=name, value=kind))
-    future = client.call_async(request)
-    assert spin(10.0, future.done)
-    return future.result().results
+    return call(spin, client, request).results
 
 
 def test_bad_parameters_are_refused_with_a_reason(tmp_path):
@@ -393,10 +390,8 @@ def test_bad_parameters_are_refused_with_a_reason(tmp_path):
         (result,) = set_parameters(node, spin, 'controller', [('prediction_horizon', 15)])
         assert result.successful
         client = node.create_client(GetParameters, '/controller/get_parameters')
-        assert client.wait_for_service(timeout_sec=10.0)
-        future = client.call_async(GetParameters.Request(names=['prediction_horizon']))
-        assert spin(10.0, future.done)
-        assert future.result().values[0].integer_value == 15
+        response = call(spin, client, GetParameters.Request(names=['prediction_horizon']))
+        assert response.values[0].integer_value == 15
     for name, arguments, words in (
             ('controller', ['model_input:=power'], ('model_input', 'power')),
             ('identifier', ['model_period:=0.0105'], ('model period', 'whole number')),
@@ -416,11 +411,9 @@ def test_bad_parameters_are_refused_with_a_reason(tmp_path):
 
 def get_parameters(node, spin, target, names):
     client = node.create_client(GetParameters, f'/{target}/get_parameters')
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(GetParameters.Request(names=list(names)))
-    assert spin(10.0, future.done)
+    response = call(spin, client, GetParameters.Request(names=list(names)))
     return [v.double_value if v.type == ParameterType.PARAMETER_DOUBLE else v.string_value
-            for v in future.result().values]
+            for v in response.values]
 
 
 def test_a_parameter_batch_is_checked_whole_and_applied_only_when_accepted(tmp_path):
@@ -453,9 +446,7 @@ def test_a_parameter_batch_is_checked_whole_and_applied_only_when_accepted(tmp_p
                 Parameter(name=name, value=ParameterValue(
                     type=ParameterType.PARAMETER_DOUBLE, double_value=value))
                 for name, value in (('voltage_min', low), ('voltage_max', high))])
-            future = client.call_async(request)
-            assert spin(10.0, future.done)
-            return future.result().result
+            return call(spin, client, request).result
 
         def law_limits(expected):
             limits.clear()
