@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 # ROS traffic stays on this machine and on a domain of its own (see README, "Isolation").
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42}
 
-.PHONY: demo test check lint bench venv clean
+.PHONY: demo test check lint bench venv clean firmware
 
 RIG ?= single_wire
 PROFILE ?= robust
@@ -34,6 +34,10 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_blas.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --recorder
+
+# The board's firmware (firmware/README.md): the .hex and its size; needs gcc-avr and avr-libc.
+firmware:
+	$(MAKE) -C firmware
 
 venv: $(STAMP)
 

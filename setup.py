@@ -25,6 +25,7 @@ EXECUTABLES = {
     'offline_loop': 'sma_laguerre_control.cli.offline_loop:main',
     'sweep': 'sma_laguerre_control.cli.sweep:main',
     'tune': 'sma_laguerre_control.cli.tune:main',
+    'emulator': 'sma_laguerre_control.cli.emulator:main',
 }
 CONSOLE_SCRIPTS = [f"sma-{name.replace('_', '-')} = {target}"
                    for name, target in EXECUTABLES.items()]
@@ -53,7 +54,7 @@ setup(
         ('lib/' + PACKAGE, [os.path.join('scripts', name) for name in EXECUTABLES]),
         *tree('sim'),
     ],
-    install_requires=['setuptools', 'numpy'],
+    install_requires=['setuptools', 'numpy', 'pyserial'],
     python_requires='>=3.10',
     zip_safe=True,
     maintainer='sma_laguerre_control maintainers',

@@ -39,6 +39,9 @@ plant:
     backend: simulation
     # seed of the sensor noise (0 .. 2147483647; read-only)
     seed: 0
+    # safety: start armed; false: 0 V on every wire until ~/arm is called with true (a real wire
+    # must not heat before someone arms it) (read-only)
+    armed_at_start: true        # the simulated rig: the demo and the tests run armed
 
 identifier:
   ros__parameters:

@@ -11,12 +11,14 @@ ALLOWED = {
     'text': set(),
     'core': set(),
     'plant': set(),
+    'safety': set(),
+    'hardware': {'plant', 'scenario'},  # the emulator: a simulated rig behind the protocol
     'scenario': {'plant', 'resources'},
     'analysis': {'contract', 'text'},
     'experiments': {'core', 'plant', 'scenario', 'analysis'},
-    'nodes': {'core', 'plant', 'scenario', 'contract', 'resources'},
+    'nodes': {'core', 'plant', 'scenario', 'contract', 'resources', 'safety', 'hardware'},
     'cli': {'core', 'plant', 'scenario', 'analysis', 'experiments', 'nodes', 'contract',
-            'resources', 'text'},
+            'resources', 'text', 'safety', 'hardware'},
 }
 """Each part of the package (a sub-package or a top-level module) and what it may import."""
 

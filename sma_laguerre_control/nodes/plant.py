@@ -28,6 +28,21 @@ slows the run instead of losing messages; a recorder that leaves the graph is no
 waited for (ERROR).
 
 ``backend``: only ``simulation`` exists; a hardware driver will be another backend.
+
+Safety (``safety.SafetyLayer``; README, "Safety"): every voltage the node applies, on every
+backend, goes through the safety layer, so that the wire's safety does not depend on the
+controller being right. Disarmed, every wire gets 0 V: the state at start unless
+``armed_at_start`` (a real wire must not heat before someone arms it; the shipped configs of
+the simulated rigs start armed). ``~/arm`` (std_srvs/SetBool) arms (true) and disarms
+(false); arming is refused while a trip holds. A wire whose temperature, estimated from the
+electrical power measured into it (V and I: for the simulated rig, the voltage applied and
+the current it drew; never the simulator's temperature), reaches ``temperature_limit`` gets
+0 V until it has cooled below ``temperature_limit - temperature_hysteresis``; one that took
+``energy_limit`` in the last ``energy_window`` seconds gets 0 V until half of it; no wire gets
+more than ``voltage_limit``. Each trip is logged once, and /diagnostics (which the recorder
+records) says ERROR with the reason while it holds, WARN while disarmed, and carries the
+estimated temperatures, the energies in the window and the resistances V / I.
+``joint_states`` is unchanged: its ``effort`` is the input the safety layer let through.
 """
 
 from __future__ import annotations
@@ -43,6 +58,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
+from std_srvs.srv import SetBool
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
 from .parameters import ConfigurationError, ParameterizedNode
@@ -52,11 +68,12 @@ from .schema import Param, SHARED
 from ..contract import (
     CLOCK, COMMAND, MEASUREMENT, RECORDER_PROGRESS, stamp_nanoseconds, VOLTAGE_LEFT, VOLTAGE_RIGHT)
 from ..core.model_rate import sample_stamp_ns
+from ..safety import SafetyLayer, SafetyLimits, ThermalModel
 from ..scenario.disturbances import load_disturbances
 from ..scenario.files import ScenarioError
-from ..scenario.rigs import load_rig
+from ..scenario.rigs import load_rig, Rig
 
-PARAMS = SHARED + (
+PARAMS: tuple[Param, ...] = SHARED + (
     Param('rig', 'single_wire', 'rig A (single_wire) or rig B (antagonistic), or a rig file path',
           read_only=True),
     Param('backend', 'simulation', 'simulation (hardware drivers: not implemented yet)',
@@ -80,12 +97,35 @@ PARAMS = SHARED + (
           0.0, 60.0, read_only=True, unit='s'),
 )
 
+_LIMITS = SafetyLimits()
+SAFETY = (
+    Param('armed_at_start', False, 'safety: start armed; false: 0 V on every wire until ~/arm '
+          'is called with true (a real wire must not heat before someone arms it)',
+          read_only=True),
+    Param('temperature_limit', _LIMITS.temperature_limit, 'safety: estimated wire temperature '
+          'that cuts its voltage (the shipped wire: Af 93 degC)', 30.0, 300.0, read_only=True,
+          unit='degC'),
+    Param('temperature_hysteresis', _LIMITS.temperature_hysteresis, 'safety: the voltage comes '
+          'back below temperature_limit minus this', 0.1, 100.0, read_only=True, unit='K'),
+    Param('energy_limit', _LIMITS.energy_limit, 'safety: electrical energy into one wire within '
+          'energy_window that cuts its voltage (until half of it)', 0.001, 1e6, read_only=True,
+          unit='J'),
+    Param('energy_window', _LIMITS.energy_window, 'safety: the sliding window of energy_limit',
+          0.01, 3600.0, read_only=True, unit='s'),
+    Param('voltage_limit', _LIMITS.voltage_limit, 'safety: highest voltage applied to a wire, '
+          'whatever is commanded', 0.0, 48.0, read_only=True, unit='V'),
+)
+"""The safety layer's parameters (defaults: ``safety.SafetyLimits``, README, "Safety")."""
+PARAMS = PARAMS + SAFETY
+
 
 class Wiring(NamedTuple):
     """How an actuator with so many channels (``Actuator.channels``) meets the graph."""
 
     topics: tuple[str, ...]
     """The command topic of each channel, in the order ``apply`` takes the voltages."""
+    wires: tuple[str, ...]
+    """The wire of each channel: its name for the safety layer, and the rig's attribute."""
     name: str
     """Its joint name in joint_states, unless ``actuator_name`` gives one."""
     signed: Callable[[Sequence[float]], float]
@@ -95,10 +135,11 @@ class Wiring(NamedTuple):
 
 
 WIRING = {
-    1: Wiring((COMMAND,), 'wire', itemgetter(0),
+    1: Wiring((COMMAND,), ('wire',), 'wire', itemgetter(0),
               (('temperature degC', attrgetter('temperature')),
                ('current A', attrgetter('current')))),
-    2: Wiring((VOLTAGE_LEFT, VOLTAGE_RIGHT), 'slider', lambda voltages: voltages[1] - voltages[0],
+    2: Wiring((VOLTAGE_LEFT, VOLTAGE_RIGHT), ('left', 'right'), 'slider',
+              lambda voltages: voltages[1] - voltages[0],
               (('left temperature degC', attrgetter('left.temperature')),
                ('right temperature degC', attrgetter('right.temperature')))),
 }
@@ -126,9 +167,11 @@ class PlantNode(ParameterizedNode):
                   'ambient temperature (default: the rig file)', -40.0, 80.0, unit='degC'),
             Param('air_speed', rig.ambient.air_speed,
                   'air speed at the wire (default: the rig file)', 0.0, 20.0, unit='m/s')))
+        self.safety = self._safety_layer(rig)
         for name in ('ambient_temperature', 'air_speed'):
             setattr(self.rig, name, self.values[name])
-            self.on_change[name] = partial(setattr, self.rig, name)
+            self.on_change[name] = partial(self._set_environment, name)
+        self.checks.append(self._check_ambient)
         self.on_change['lockstep_timeout'] = lambda value: None
         self._command_timeout = self.values['command_timeout']  # read per sample: kept here
         self.on_change['command_timeout'] = lambda value: setattr(self, '_command_timeout', value)
@@ -152,6 +195,9 @@ class PlantNode(ParameterizedNode):
         self._fresh = [False] * channels
         self._no_command = [0.0] * channels  # copied in (no allocation per sample)
         self._unanswered = [False] * channels
+        self._wires = [getattr(self.rig, name) for name in self._wiring.wires]
+        self._currents = [0.0] * channels  # over the last period, as a current sensor reads it
+        self._events_logged = 0
         for index, topic in enumerate(self._wiring.topics):
             self.create_subscription(Float64, topic, partial(self._on_command, index), SAMPLE_QOS)
         self.samples = 0
@@ -174,11 +220,66 @@ class PlantNode(ParameterizedNode):
         self._wait_recorder = False
         self.recorder_waits = 0
         self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
+        self.create_service(SetBool, '~/arm', self._on_arm)
         Diagnostics(self, self._report)
         if not self.lockstep:
             self._timer = self.create_timer(self.dt, self._tick)
         self.get_logger().info(
             f'{rig.name} ({rig.path}) in {v["time_mode"]} mode at {v["sample_rate"]:g} Hz')
+        limits = self.safety.limits
+        self.get_logger().info(
+            f'safety: {"armed" if self.safety.armed else "disarmed (0 V until ~/arm)"}; '
+            f'{limits.temperature_limit:g} degC (back below {limits.release_temperature:g}), '
+            f'{limits.energy_limit:g} J per {limits.energy_window:g} s, '
+            f'{limits.voltage_limit:g} V at most')
+
+    # Safety -------------------------------------------------------------------------------
+    def _safety_layer(self, rig: Rig) -> SafetyLayer:
+        """Return the safety layer of the rig's wires, from the parameters."""
+        v = self.values
+        limits = SafetyLimits(**{p.name: v[p.name] for p in SAFETY if p.name != 'armed_at_start'})
+        try:
+            return SafetyLayer(ThermalModel.of_wire(rig.wire), limits, self._wiring.wires,
+                               v['ambient_temperature'], v['air_speed'], v['armed_at_start'])
+        except ValueError as error:
+            raise ConfigurationError(f'safety: {error}') from None
+
+    def _check_ambient(self, values: Any) -> str | None:
+        """Refuse an ambient temperature from which a tripped wire could never come back."""
+        try:
+            self.safety.limits.check(values['ambient_temperature'])
+        except ValueError as error:
+            return str(error)
+        return None
+
+    def _set_environment(self, name: str, value: float) -> None:
+        """Set a disturbance input of the rig and the environment of the estimate."""
+        setattr(self.rig, name, value)
+        setattr(self.safety, 'ambient' if name == 'ambient_temperature' else name, value)
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response):
+        if request.data:
+            response.success, response.message = self.safety.arm()
+        else:
+            response.success, response.message = True, self.safety.disarm()
+        text = f'~/arm {request.data}: {response.message}'
+        if response.success:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
+        return response
+
+    def _log_safety_events(self) -> None:
+        """Log each trip, and each end of one, once (not per sample)."""
+        safety = self.safety
+        new = min(safety.event_count - self._events_logged, len(safety.events))
+        self._events_logged = safety.event_count
+        log = self.get_logger()
+        for event in list(safety.events)[len(safety.events) - new:]:
+            if event.tripped:
+                log.error(f'safety trip at t = {event.time:.3f} s: {event.reason}')
+            else:
+                log.info(f'safety at t = {event.time:.3f} s: {event.reason}')
 
     # Commands -----------------------------------------------------------------------------
     def _on_command(self, index: int, message: Float64) -> None:
@@ -206,8 +307,14 @@ class PlantNode(ParameterizedNode):
         t = self.samples * self.dt
         if self._schedule is not None:
             self._schedule.apply(self.rig, t)
-        x = self.rig.apply(self._command, self.dt)
-        self._applied = self._wiring.signed(self._command)
+        safe = self.safety.apply(self._command, self.dt, None, self._currents)
+        x = self.rig.apply(safe, self.dt)
+        wires = self._wires
+        for i in range(len(wires)):  # the simulated current sensor, for the next estimate
+            self._currents[i] = wires[i].current
+        if self.safety.event_count != self._events_logged:
+            self._log_safety_events()
+        self._applied = self._wiring.signed(safe)
         self.samples += 1
         return x
 
@@ -348,6 +455,13 @@ class PlantNode(ParameterizedNode):
             level, message = ERROR, f'{self.missed} of {self.samples} sample periods missed'
         if self._command_lapsed:
             level, message = ERROR, 'no command: applying 0 V'
+        safety = self.safety
+        if safety.tripped:
+            level, message = ERROR, f'safety trip, 0 V: {safety.reason}'
+        elif not safety.armed:  # WARN, or said beside a worse status
+            disarmed = 'disarmed: 0 V on every wire (~/arm true arms)'
+            level, message = (WARN, disarmed) if level == OK else (level,
+                                                                   f'{message}; {disarmed}')
         rig = self.rig
         elapsed = monotonic() - self._start_steady if self._start_steady else 0.0
         published = self.samples - self.missed
@@ -361,6 +475,17 @@ class PlantNode(ParameterizedNode):
                   'air speed m/s': rig.air_speed, 'ambient degC': rig.ambient_temperature}
         for key, value in self._wiring.values:
             values[key] = value(rig)
+        values.update({'armed': safety.armed, 'safety trips': safety.trips,
+                       'over-temperature trips': safety.over_temperature_trips,
+                       'energy trips': safety.energy_trips,
+                       'voltage-limited commands': safety.limited,
+                       'last safety trip': safety.last_trip or 'none'})
+        single = safety.channels == 1
+        for i, name in enumerate(safety.names):
+            prefix = '' if single else f'{name} '
+            values[f'{prefix}estimated temperature degC'] = safety.estimates[i].temperature
+            values[f'{prefix}energy in window J'] = safety.windows[i].total
+            values[f'{prefix}resistance ohm'] = safety.resistance[i]
         return level, message, values
 
 
