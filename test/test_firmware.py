@@ -7,6 +7,9 @@ import subprocess
 
 import pytest
 
+pytestmark = pytest.mark.integration
+"""Runs avr-gcc and the host compiler (seconds; not in make check)."""
+
 ROOT = Path(__file__).resolve().parents[1]
 FIRMWARE = ROOT / 'firmware'
 VECTORS = FIRMWARE / 'test_vectors.txt'

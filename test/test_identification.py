@@ -74,6 +74,7 @@ def test_df_rls_follows_eqs_11_to_14(p0, eta):
     np.testing.assert_allclose(rls.R, r, rtol=1e-6, atol=1e-9 * np.abs(r).max())
 
 
+@pytest.mark.slow
 def test_p_stays_symmetric_positive_definite_and_inverse_of_r():
     regressors, outputs, true = excitation(100_000, seed=2)
     rls = DirectionalForgettingRLS(5, forgetting=0.5)

@@ -210,6 +210,7 @@ def measured_rig_a(thermal_expansion=None, seed=0):
     return MeasuredPlant(SingleWire(rig), rig.make_sensor(seed))
 
 
+@pytest.mark.slow
 def test_paper_defaults_track_a_step_on_rig_a():
     result = ClosedLoop(profile('paper')).run(measured_rig_a(), np.full(30_000, 2e-3))
     assert float(np.mean(result.output[-1000:])) == pytest.approx(2e-3, rel=0.02)
@@ -233,6 +234,7 @@ def test_robust_profile_gets_past_the_thermal_expansion_start():
     assert not ((result.status & int(LawStatus.SIGN_VIOLATED)) != 0).any()
 
 
+@pytest.mark.slow
 def test_robust_profile_recovers_from_one_glitched_measurement():
     """
     A single sample of 10 m (a bad cable): the robust loop tracks the next steps again.
