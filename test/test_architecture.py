@@ -11,7 +11,7 @@ ALLOWED = {
     'text': set(),
     'core': set(),
     'plant': set(),
-    'safety': set(),
+    'safety': {'plant'},
     'hardware': {'plant', 'scenario'},  # the emulator: a simulated rig behind the protocol
     'scenario': {'plant', 'resources'},
     'analysis': {'contract', 'text'},

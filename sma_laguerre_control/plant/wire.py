@@ -42,6 +42,23 @@ import math
 from .hysteresis import CosinePreisach
 
 
+def convection(natural: float, natural_slope: float, radiation: float,
+               forced_coefficient: float, forced_exponent: float, excess_temperature: float,
+               air_speed: float) -> float:
+    """
+    Return the wire's heat transfer coefficient h, W/(m^2 K) (the module docstring's law).
+
+    Natural convection rising with the excess temperature T - T_amb, mixed with forced
+    convection ``c_f v^n`` as ``(h_nat^3 + h_f^3)^(1/3)``, plus radiation. The simulated wire
+    and the safety layer's estimate (``safety.thermal``) both use this one law.
+    """
+    h_nat = natural + natural_slope * max(excess_temperature, 0.0)
+    h_forced = 0.0 if air_speed <= 0.0 else forced_coefficient * air_speed ** forced_exponent
+    if h_forced != 0.0:
+        h_nat = (h_nat * h_nat * h_nat + h_forced * h_forced * h_forced) ** (1.0 / 3.0)
+    return h_nat + radiation
+
+
 @dataclass(frozen=True)
 class WireParameters:
     """The physical parameters of one wire, in SI units (temperatures in degC)."""
@@ -87,16 +104,11 @@ class WireParameters:
         """Return the mass, kg."""
         return self.density * self.area * self.length
 
-    def natural_convection_at(self, excess_temperature: float) -> float:
-        """Return the natural convection coefficient, W/(m^2 K), at T - T_amb."""
-        return self.natural_convection + self.natural_convection_slope * max(
-            excess_temperature, 0.0)
-
-    def forced_convection_at(self, air_speed: float) -> float:
-        """Return the forced convection coefficient, W/(m^2 K), at an air speed in m/s."""
-        if air_speed <= 0.0:
-            return 0.0
-        return self.forced_convection_coefficient * air_speed ** self.forced_convection_exponent
+    def convection_at(self, excess_temperature: float, air_speed: float) -> float:
+        """Return h, W/(m^2 K), at T - T_amb and an air speed in m/s (``convection``)."""
+        return convection(self.natural_convection, self.natural_convection_slope,
+                          self.radiation, self.forced_convection_coefficient,
+                          self.forced_convection_exponent, excess_temperature, air_speed)
 
 
 class Wire:
@@ -185,11 +197,7 @@ class Wire:
         current = voltage / (resistance + p.lead_resistance)
         power = current * current * resistance
         excess = self.temperature - ambient
-        h_nat = p.natural_convection_at(excess)
-        h_forced = p.forced_convection_at(air_speed)
-        h = (h_nat if h_forced == 0.0 else
-             (h_nat * h_nat * h_nat + h_forced * h_forced * h_forced) ** (1.0 / 3.0))
-        h += p.radiation
+        h = p.convection_at(excess, air_speed)
         convected = h * self._surface * excess
         net = power - convected
         hysteresis = self._hysteresis

@@ -1,5 +1,7 @@
 """
-The wires' protection, separate from the controller: ROS-free, stdlib only.
+The wires' protection, separate from the controller, ROS-free.
+
+The convection law of the estimate is the simulated wire's own (``plant.wire.convection``).
 
 ``thermal``: the wire temperature estimated from the measured electrical power (the rig's
 energy balance) and the resistance V / I as an indicator of the phase; ``layer``: the

@@ -315,8 +315,6 @@ class SafetyLayer:
                               f'estimated {temperature:.1f} degC, below '
                               f'{limits.release_temperature:g} degC')
             elif ahead >= limits.temperature_limit:
-                self.hot[i] = True
-                self.over_temperature_trips += 1
                 self._trip(i, 'over-temperature',
                            f'estimated temperature {temperature:.1f} degC reaches the limit '
                            f'{limits.temperature_limit:g} degC (0 V until below '
@@ -326,8 +324,6 @@ class SafetyLayer:
                     self._end(i, 'energy', f'{energy:.2f} J in the last '
                               f'{limits.energy_window:g} s')
             elif energy >= limits.energy_limit:
-                self.spent[i] = True
-                self.energy_trips += 1
                 self._trip(i, 'energy',
                            f'{energy:.2f} J in the last {limits.energy_window:g} s reached the '
                            f'limit {limits.energy_limit:g} J (0 V until '
@@ -350,6 +346,12 @@ class SafetyLayer:
         return out
 
     def _trip(self, i: int, kind: str, why: str) -> None:
+        if kind == 'over-temperature':
+            self.hot[i] = True
+            self.over_temperature_trips += 1
+        else:
+            self.spent[i] = True
+            self.energy_trips += 1
         reason = f'{self.names[i]}: {why}'
         self.trips += 1
         self.last_trip = reason

@@ -45,6 +45,8 @@ from dataclasses import dataclass
 import math
 from typing import Protocol
 
+from ..plant.wire import convection
+
 HEATING_SHARE = 0.5
 """The share of the rig's latent heat the estimate absorbs on heating (module docstring)."""
 COOLING_SHARE = 1.0
@@ -184,12 +186,9 @@ class ThermalModel:
 
     def convection(self, excess: float, air_speed: float = 0.0) -> float:
         """Return h, W/(m^2 K), at an excess temperature T - T_amb and an air speed (m/s)."""
-        natural = self.natural_convection + self.natural_convection_slope * max(excess, 0.0)
-        if air_speed > 0.0:
-            forced = self.forced_convection_coefficient * air_speed ** (
-                self.forced_convection_exponent)
-            natural = (natural * natural * natural + forced * forced * forced) ** (1.0 / 3.0)
-        return natural + self.radiation
+        return convection(self.natural_convection, self.natural_convection_slope,
+                          self.radiation, self.forced_convection_coefficient,
+                          self.forced_convection_exponent, excess, air_speed)
 
     def holding_power(self, temperature: float, ambient: float, air_speed: float = 0.0) -> float:
         """Return the power, W, that holds the wire at a temperature (the steady state)."""
