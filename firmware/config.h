@@ -28,10 +28,10 @@
 #define TIMEOUT_PERIODS 20U         /* hold a duty this many periods at most, then 0 */
 #endif
 #ifndef HIGH_POWER_DUTY
-#define HIGH_POWER_DUTY 32768U      /* 50 %: above it is high power ... */
+#define HIGH_POWER_DUTY 45056U      /* 68.75 % (2.75 V of a 4 V supply): above it is high power ... */
 #endif
 #ifndef HIGH_POWER_MS
-#define HIGH_POWER_MS 2000UL        /* ... for at most this long, net of the time below it */
+#define HIGH_POWER_MS 8000UL        /* ... for at most this long, net of the time below it */
 #endif
 #ifndef OVERCURRENT_COUNTS
 #define OVERCURRENT_COUNTS 900U     /* of 1023; 0xFFFF: no check (set it for your shunt) */

@@ -12,7 +12,7 @@ ALLOWED = {
     'core': set(),
     'plant': set(),
     'safety': {'plant'},
-    'hardware': {'plant', 'scenario'},  # the emulator: a simulated rig behind the protocol
+    'hardware': {'plant', 'scenario', 'safety'},  # the emulator; the driver's safety layer
     'scenario': {'plant', 'resources'},
     'analysis': {'contract', 'text'},
     'experiments': {'core', 'plant', 'scenario', 'analysis'},

@@ -79,8 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parse_args(argv)
     except cli.UsageError as error:
         return cli.fail('emulator', error)
-    # The firmware's defaults: 2 s of high power (HIGH_POWER_MS) at the rate.
-    config = DeviceConfig(sample_rate_hz=args.rate, high_power_periods=min(0xFFFF, 2 * args.rate),
+    # The firmware's defaults: 8 s of high power (HIGH_POWER_MS) at the rate.
+    config = DeviceConfig(sample_rate_hz=args.rate, high_power_periods=min(0xFFFF, 8 * args.rate),
                           version=(DeviceConfig.version if args.protocol_version is None
                                    else args.protocol_version))
     try:

@@ -54,6 +54,8 @@ from ..plant.sensor import Sensor
 from ..scenario.rigs import load_rig
 
 MODES = ('realtime', 'lockstep')
+SUPPLY_VOLTAGE = 4.0
+"""The emulated board's supply, V: its maximum duty (75 %) drives 3.0 V, the rigs' limit."""
 SENSOR_FAULTS = ('stuck', 'low', 'high')
 
 
@@ -69,8 +71,8 @@ class DeviceConfig:
     pwm_bits: int = 8
     max_duty: int = 49152
     timeout_periods: int = 20
-    high_power_duty: int = 32768
-    high_power_periods: int = 2000
+    high_power_duty: int = 45056
+    high_power_periods: int = 8000
     overcurrent_counts: int = 900
     position_min: int = 2
     position_max: int = 1021
@@ -274,7 +276,7 @@ class Emulator:
     config:
         The device's build options (its channels are the rig's).
     supply_voltage:
-        The voltage at duty 100 % (default: the rig's supply limit at max_duty).
+        The voltage at duty 100 % (default ``SUPPLY_VOLTAGE``, 4 V: max_duty drives 3 V).
     calibration:
         The scaling of the readings (default: 10 um per count from -1 mm, 5 V and 1 A full
         scale of the ADC).
@@ -294,8 +296,7 @@ class Emulator:
         config = config or DeviceConfig()
         self.config = replace(config, channels=self.rig.channels)
         self.device = Device(self.config)
-        limit = self.rig.supply_limit
-        supply = supply_voltage or limit * DUTY_FULL / self.config.max_duty
+        supply = supply_voltage or SUPPLY_VOLTAGE
         full = (1 << self.config.adc_bits) - 1
         self.calibration = calibration or Calibration(
             m_per_count=10e-6, offset_m=-1e-3, volts_per_count=5.0 / full,

@@ -198,13 +198,18 @@ class DeviceLink:
         The host's clock for stamps and timeouts, integer ns (default ``time.monotonic_ns``).
     serial_factory:
         Makes the port (default ``serial.serial_for_url``; tests may pass their own).
+    lockstep:
+        The device speaks only after an answer (the emulator's lockstep test mode): silence
+        then counts from the last command alone, so that a host that takes its time to answer
+        is not taken for a lost device.
 
     """
 
     def __init__(self, calibration: Calibration | None = None, *,
                  handshake_timeout: float = 2.0, silence_timeout: float = 0.5,
                  hello_retry: int = 100, clock_ns: Callable[[], int] = time.monotonic_ns,
-                 serial_factory: Callable[..., Any] | None = None) -> None:
+                 serial_factory: Callable[..., Any] | None = None,
+                 lockstep: bool = False) -> None:
         if not handshake_timeout > 0.0 or not silence_timeout > 0.0:
             raise ValueError('handshake_timeout and silence_timeout must be > 0')
         self.calibration = calibration or Calibration()
@@ -213,6 +218,9 @@ class DeviceLink:
         self.hello_retry = int(hello_retry)
         self._clock_ns = clock_ns
         self._factory = serial_factory or serial.serial_for_url
+        self.lockstep = bool(lockstep)
+        self.last_loss = ''
+        """Why the device was last lost ('' if never)."""
         self.port: str | None = None
         self.baud = BAUD
         self.identify: Identify | None = None
@@ -352,12 +360,32 @@ class DeviceLink:
                 readings.append(self._sample(message))
             elif isinstance(message, Identify):
                 self._identify_again(message)
-        if readings:
+        if readings and not self.lockstep:
             self._last_life_ns = self._clock_ns()
-        elif self._clock_ns() - self._last_life_ns > self.silence_timeout * 1e9:
+        elif not readings and self._clock_ns() - self._last_life_ns > self.silence_timeout * 1e9:
             self._lost(f'no sample for {self.silence_timeout:g} s (cable pulled, board off or '
                        f'hung)')
         return readings
+
+    def wait(self, timeout: float) -> bool:
+        """
+        Wait up to ``timeout`` s for bytes from the device, without reading them.
+
+        Return whether ``poll`` has something to read (True also when the port failed: ``poll``
+        then says why). Another thread may ``command`` meanwhile.
+        """
+        if self._pending:
+            return True
+        port = self._serial
+        if port is None:
+            return True
+        try:
+            if port.in_waiting:
+                return True
+            ready, _, _ = select.select([port.fileno()], [], [], timeout)
+        except (serial.SerialException, OSError, ValueError, TypeError):
+            return True
+        return bool(ready)
 
     def command(self, sequence: int, duties: Sequence[int]) -> bool:
         """
@@ -506,4 +534,5 @@ class DeviceLink:
         port = self.port
         self.close()
         self.stats.losses += 1
-        raise LinkLost(f'{port}: device lost: {why}')
+        self.last_loss = f'{port}: device lost: {why}'
+        raise LinkLost(self.last_loss)

@@ -27,7 +27,23 @@ publisher at the start), the plant also waits for it to have written the sample
 slows the run instead of losing messages; a recorder that leaves the graph is no longer
 waited for (ERROR).
 
-``backend``: only ``simulation`` exists; a hardware driver will be another backend.
+``backend: serial``: a board (firmware/, or ``sma-emulator``) on ``serial_port`` speaking
+docs/protocol.md; the device keeps time (``hardware.driver``). The node greets it at start
+(a port that cannot be opened, no IDENTIFY, another protocol version, or a device of other
+channels or another sample rate: exit 2 with the reason), publishes each sample as it arrives
+(stamped t0 + k / rate on the wall clock, the link's clock mapping; in ``lockstep``, against
+the emulator's lockstep mode, k / rate of simulated time on /clock), and answers the newest
+sample with the command when every channel has one (in lockstep, as the simulation: only
+once its command came and the recorder keeps up). ``effort`` is the duty the device drove at
+its PWM's resolution times ``supply_voltage``; the safety estimate uses the measured voltage
+and current. A lost device (a pulled cable, a board off, no sample for ``silence_timeout``)
+is ERROR on /diagnostics, the board's command timeout holds its wire at 0 V, and the node
+opens the port again every ``reconnect_interval`` s; a device reset is greeted again. A
+position out of the sensor's range (the device's SENSOR_RANGE) is published as NaN and cuts
+every wire to 0 V until it has been in range for 20 samples; a line that loses more than
+20 % of a block of 100 samples (corrupted bytes, a stalled host) cuts them until a block
+loses less than 10 %. The board's own safety (command timeout, duty limit, high-power time,
+over-current) is counted from its status flags.
 
 Safety (``safety.SafetyLayer``; README, "Safety"): every voltage the node applies, on every
 backend, goes through the safety layer, so that the wire's safety does not depend on the
@@ -68,6 +84,10 @@ from .schema import Param, SHARED
 from ..contract import (
     CLOCK, COMMAND, MEASUREMENT, RECORDER_PROGRESS, stamp_nanoseconds, VOLTAGE_LEFT, VOLTAGE_RIGHT)
 from ..core.model_rate import sample_stamp_ns
+from ..hardware.driver import check_device, LinkReader, SerialPlant
+from ..hardware.emulator import SUPPLY_VOLTAGE
+from ..hardware.link import BAUD, Calibration, DeviceLink, LinkError
+from ..hardware.protocol import Status
 from ..safety import SafetyLayer, SafetyLimits, ThermalModel
 from ..scenario.disturbances import load_disturbances
 from ..scenario.files import ScenarioError
@@ -76,8 +96,8 @@ from ..scenario.rigs import load_rig, Rig
 PARAMS: tuple[Param, ...] = SHARED + (
     Param('rig', 'single_wire', 'rig A (single_wire) or rig B (antagonistic), or a rig file path',
           read_only=True),
-    Param('backend', 'simulation', 'simulation (hardware drivers: not implemented yet)',
-          choices=('simulation',), read_only=True),
+    Param('backend', 'simulation', 'simulation (the simulated rig) or serial (a board on '
+          'serial_port, docs/protocol.md)', choices=('simulation', 'serial'), read_only=True),
     Param('seed', 0, 'seed of the sensor noise', 0, 2**31 - 1, read_only=True),
     Param('actuator_name', '', "joint name in joint_states (default: 'wire' or 'slider')",
           read_only=True),
@@ -116,7 +136,30 @@ SAFETY = (
           'whatever is commanded', 0.0, 48.0, read_only=True, unit='V'),
 )
 """The safety layer's parameters (defaults: ``safety.SafetyLimits``, README, "Safety")."""
-PARAMS = PARAMS + SAFETY
+SERIAL = (
+    Param('serial_port', '/dev/ttyACM0', "serial: the board's port (or the emulator's pty "
+          'or link)', read_only=True),
+    Param('baud_rate', BAUD, "serial: the line's rate (docs/protocol.md: 1 Mbaud)", 1200,
+          4_000_000, read_only=True, unit='baud'),
+    Param('position_per_count', 1e-5, 'serial: position sensor scale', 1e-9, 1.0,
+          read_only=True, unit='m/count'),
+    Param('position_offset', -1e-3, 'serial: position at 0 counts', -1.0, 1.0, read_only=True,
+          unit='m'),
+    Param('voltage_per_count', 5.0 / 1023, 'serial: wire voltage scale', 1e-9, 10.0,
+          read_only=True, unit='V/count'),
+    Param('current_per_count', 1.0 / 1023, 'serial: wire current scale', 1e-9, 10.0,
+          read_only=True, unit='A/count'),
+    Param('supply_voltage', SUPPLY_VOLTAGE, 'serial: the voltage across a wire at duty 100 %',
+          0.1, 48.0, read_only=True, unit='V'),
+    Param('handshake_timeout', 2.0, "serial: wall time waited for the device's IDENTIFY",
+          0.1, 60.0, read_only=True, unit='s'),
+    Param('silence_timeout', 0.5, 'serial: wall time without a sample after which the device '
+          'is lost', 0.01, 60.0, read_only=True, unit='s'),
+    Param('reconnect_interval', 0.5, 'serial: wall time between attempts to open a lost '
+          'device again', 0.01, 60.0, read_only=True, unit='s'),
+)
+"""The serial backend's parameters (README, "A real wire")."""
+PARAMS = PARAMS + SAFETY + SERIAL
 
 
 class Wiring(NamedTuple):
@@ -159,7 +202,10 @@ class PlantNode(ParameterizedNode):
             self._schedule = load_disturbances(v['disturbances']) if v['disturbances'] else None
         except ScenarioError as error:
             raise ConfigurationError(str(error)) from None
-        self.rig = rig.build()  # an Actuator: its channels, apply(voltages, dt)
+        self.serial = v['backend'] == 'serial'
+        # The simulated rig, an Actuator (channels, apply(voltages, dt)); on the serial backend
+        # the board drives the wires and the rig file only says how many and their thermal model.
+        self.rig = rig.build()
         self._wiring = WIRING[self.rig.channels]
         # Disturbance inputs, defaults from the rig file, changeable while running.
         self.declare((
@@ -219,19 +265,145 @@ class PlantNode(ParameterizedNode):
         self._recorded_ns = -1
         self._wait_recorder = False
         self.recorder_waits = 0
+        self.link: DeviceLink | None = None
+        self.device: SerialPlant | None = None
+        self.reader: LinkReader | None = None
+        if self.serial:
+            self._open_device()
         self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
         self.create_service(SetBool, '~/arm', self._on_arm)
         Diagnostics(self, self._report)
-        if not self.lockstep:
+        if not self.lockstep and not self.serial:
             self._timer = self.create_timer(self.dt, self._tick)
-        self.get_logger().info(
-            f'{rig.name} ({rig.path}) in {v["time_mode"]} mode at {v["sample_rate"]:g} Hz')
+        where = (f'the board on {v["serial_port"]}' if self.serial else 'simulated')
+        self.get_logger().info(f'{rig.name} ({rig.path}), {where}, in {v["time_mode"]} mode at '
+                               f'{v["sample_rate"]:g} Hz')
         limits = self.safety.limits
         self.get_logger().info(
             f'safety: {"armed" if self.safety.armed else "disarmed (0 V until ~/arm)"}; '
             f'{limits.temperature_limit:g} degC (back below {limits.release_temperature:g}), '
             f'{limits.energy_limit:g} J per {limits.energy_window:g} s, '
             f'{limits.voltage_limit:g} V at most')
+
+    # The serial backend ---------------------------------------------------------------------
+    def _open_device(self) -> None:
+        """Greet the board on serial_port; refuse (exit 2) one the node cannot drive."""
+        v = self.values
+        try:
+            calibration = Calibration(v['position_per_count'], v['position_offset'],
+                                      v['voltage_per_count'], v['current_per_count'],
+                                      v['supply_voltage'])
+        except ValueError as error:
+            raise ConfigurationError(f'serial: {error}') from None
+        clock = self.get_clock()
+        link = DeviceLink(calibration, handshake_timeout=v['handshake_timeout'],
+                          silence_timeout=v['silence_timeout'], lockstep=self.lockstep,
+                          clock_ns=lambda: clock.now().nanoseconds)
+        try:
+            identify = link.open(v['serial_port'], v['baud_rate'])
+            check_device(identify, self.rig.channels, v['sample_rate'])
+        except LinkError as error:
+            link.close()
+            raise ConfigurationError(f'serial: {error}') from None
+        self.link = link
+        self.device = SerialPlant(link, self.safety, self.dt, self.lockstep)
+        self._wake = self.create_guard_condition(lambda: None)
+        self.reader = LinkReader(link, self.rig.channels, v['sample_rate'], self._wake.trigger,
+                                 v['reconnect_interval'])
+        self.get_logger().info(
+            f'serial: {v["serial_port"]}: firmware {".".join(map(str, identify.firmware))}, '
+            f'protocol {identify.version}, {identify.sample_rate_hz} Hz, {identify.channels} '
+            f'channel(s), measures {identify.measures!r}, max duty '
+            f'{identify.max_duty / 65535:.0%}, command timeout '
+            f'{identify.command_timeout_periods} periods')
+
+    def _run_serial(self, executor: SingleThreadedExecutor) -> None:
+        """Publish each sample as it comes, answer the newest: until stopped or the duration."""
+        assert self.reader is not None and self.device is not None
+        reader, device = self.reader, self.device
+        window = self.values['recorder_window']
+        if self.lockstep:
+            if not self._wait_for_start(executor):
+                return
+            self._wait_recorder = window > 0 and self.count_publishers(RECORDER_PROGRESS) > 0
+        reader.start()
+        sent = monotonic()
+        said = False
+        self._start_steady = sent
+        pending = False  # the newest sample is published and not answered yet
+        try:
+            while spin_once(executor, 0.05):
+                while reader.events:
+                    error, text = reader.events.popleft()
+                    (self.get_logger().error if error else self.get_logger().warning)(
+                        f'serial: {text}')
+                readings = reader.readings
+                if readings:
+                    while readings:
+                        device.take(readings.popleft())
+                    self._serial_sample()
+                    pending = True
+                    sent = monotonic()
+                    said = False
+                if self._done:
+                    break
+                now = monotonic()
+                if not self.lockstep and self._commanded and (
+                        now - self._command_at > self._command_timeout):
+                    if not self._command_lapsed:
+                        self._command_lapsed = True
+                        self.command_timeouts += 1
+                        self.get_logger().error(
+                            f"no command for {self._command_timeout:g} s: the board's "
+                            'command timeout drives 0 V')
+                if pending and self._answered() and (
+                        not self.lockstep or self._recorder_ready(window)):
+                    device.answer(self._command, reader.lock)
+                    self._fresh[:] = self._unanswered
+                    pending = False
+                elif self.lockstep and pending and now - sent > self.values['lockstep_timeout']:
+                    said = self._say_waiting(said)
+                    sent = monotonic()
+        finally:
+            reader.stop()
+
+    def _serial_sample(self) -> None:
+        """Publish the newest sample the device sent (after every one before it was taken)."""
+        device = self.device
+        assert device is not None
+        if device.events:
+            log = self.get_logger()
+            while device.events:
+                error, text = device.events.popleft()
+                (log.error if error else log.info)(f'serial: {text}')
+        if self.safety.event_count != self._events_logged:
+            self._log_safety_events()
+        self.samples = device.k
+        self._applied = self._wiring.signed(device.applied)
+        message = self._message
+        stamp = message.header.stamp
+        stamp.sec, stamp.nanosec = divmod(device.stamp_ns, 1_000_000_000)
+        if self._clock_publisher is not None:
+            self._clock_message.clock = stamp
+            self._clock_publisher.publish(self._clock_message)
+        message.position[0] = device.position
+        message.velocity[0] = 0.0  # not measured
+        message.effort[0] = self._applied
+        self._publisher.publish(message)
+        if self._duration and device.k * self.dt >= self._duration:
+            self._done = True
+
+    def _wait_for_start(self, executor: SingleThreadedExecutor) -> bool:
+        """Lockstep: wait for the subscribers and the start delay; False if stopped."""
+        wanted = self.values['wait_for_subscribers']
+        while self.count_subscribers(MEASUREMENT) < wanted:
+            if not spin_once(executor, 0.05):
+                return False
+        settle = monotonic() + self.values['start_delay']
+        while monotonic() < settle:
+            if not spin_once(executor, 0.05):
+                return False
+        return True
 
     # Safety -------------------------------------------------------------------------------
     def _safety_layer(self, rig: Rig) -> SafetyLayer:
@@ -381,18 +553,15 @@ class PlantNode(ParameterizedNode):
             self._run(executor)
 
     def _run(self, executor: SingleThreadedExecutor) -> None:
+        if self.serial:
+            self._run_serial(executor)
+            return
         if not self.lockstep:
             while not self._done and spin_once(executor, 0.1):
                 pass
             return
-        wanted = self.values['wait_for_subscribers']
-        while self.count_subscribers(MEASUREMENT) < wanted:
-            if not spin_once(executor, 0.05):
-                return
-        settle = monotonic() + self.values['start_delay']
-        while monotonic() < settle:
-            if not spin_once(executor, 0.05):
-                return
+        if not self._wait_for_start(executor):
+            return
         window = self.values['recorder_window']
         self._wait_recorder = window > 0 and self.count_publishers(RECORDER_PROGRESS) > 0
         self._fresh[:] = self._unanswered  # nothing before sample 0 answers it
@@ -439,7 +608,7 @@ class PlantNode(ParameterizedNode):
                 f'{self._recorded_ns * 1e-9:.3f} s of {t:.3f} s)', throttle_duration_sec=1.0)
         return True
 
-    def _republish(self) -> None:
+    def _republish(self) -> None:  # (serial: the newest sample's message, as published)
         self._publisher.publish(self._message)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(self._clock_message)
@@ -453,6 +622,8 @@ class PlantNode(ParameterizedNode):
             level, message = WARN, f'{self.timeouts} lockstep timeouts (command not answered)'
         if not self.lockstep and self.samples and self.missed > 0.05 * self.samples:
             level, message = ERROR, f'{self.missed} of {self.samples} sample periods missed'
+        if self.serial:
+            level, message = self._serial_status(level, message)
         if self._command_lapsed:
             level, message = ERROR, 'no command: applying 0 V'
         safety = self.safety
@@ -468,13 +639,16 @@ class PlantNode(ParameterizedNode):
         values = {'samples': self.samples, 'simulated time s': self.samples * self.dt,
                   'missed samples': self.missed, 'command timeouts': self.command_timeouts,
                   'achieved rate Hz': published / elapsed if elapsed > 0.0 else 0.0,
-                  'recorder waits': self.recorder_waits,
-                  'displacement m': rig.displacement, 'input V': self._applied,
+                  'recorder waits': self.recorder_waits, 'input V': self._applied,
                   'clamped commands': self.clamped, 'lockstep timeouts': self.timeouts,
                   'late samples': self.late, 'max period s': self._max_period,
                   'air speed m/s': rig.air_speed, 'ambient degC': rig.ambient_temperature}
-        for key, value in self._wiring.values:
-            values[key] = value(rig)
+        if self.serial:
+            values.update(self._serial_values())
+        else:
+            values['displacement m'] = rig.displacement
+            for key, value in self._wiring.values:
+                values[key] = value(rig)
         values.update({'armed': safety.armed, 'safety trips': safety.trips,
                        'over-temperature trips': safety.over_temperature_trips,
                        'energy trips': safety.energy_trips,
@@ -487,6 +661,54 @@ class PlantNode(ParameterizedNode):
             values[f'{prefix}energy in window J'] = safety.windows[i].total
             values[f'{prefix}resistance ohm'] = safety.resistance[i]
         return level, message, values
+
+    def _serial_status(self, level: int, message: str) -> tuple[int, str]:
+        """Return the serial backend's status, or ``level, message`` if it has nothing worse."""
+        reader, device = self.reader, self.device
+        assert reader is not None and device is not None
+        second = max(1, int(round(1.0 / self.dt)))
+        if not reader.connected:
+            return ERROR, f"device lost, 0 V (the board's command timeout): {reader.lost_reason}"
+        if device.fault:
+            return ERROR, f'0 V on every wire: {device.fault}'
+        recent = [(Status.OVER_CURRENT, ERROR, 'the board cut an over-current'),
+                  (Status.HIGH_POWER, ERROR, 'the board cut a wire at high power too long'),
+                  (Status.TIMEOUT, WARN, 'the board timed out (no command in time): 0 V'),
+                  (Status.DUTY_LIMITED, WARN, 'the board clamped a duty to its maximum')]
+        for flag, worse, text in recent:
+            if device.recent(flag, second) and worse > level:
+                return worse, f'{text} within the last second'
+        return level, message
+
+    def _serial_values(self) -> dict[str, Any]:
+        """Return the link's and the device's diagnostic values."""
+        reader, device, link = self.reader, self.device, self.link
+        assert reader is not None and device is not None and link is not None
+        stats = link.stats
+        identify = link.identify
+        values: dict[str, Any] = {
+            'port': self.values['serial_port'], 'connected': reader.connected,
+            'lost because': reader.lost_reason or 'none',
+            'firmware': '.'.join(map(str, identify.firmware)) if identify else 'none',
+            'device samples': stats.samples, 'lost samples': stats.lost,
+            'late samples from the device': stats.late, 'answers': device.answers,
+            'unanswered samples': device.unanswered, 'crc errors': stats.crc_errors,
+            'refused frames': stats.frame_errors, 'skipped bytes': stats.skipped_bytes,
+            'device resets': stats.resets, 'reconnects': stats.reconnects,
+            'device losses': stats.losses,
+            'lost share of the last block': device.last_block_lost,
+            'sensor out of range samples': device.sensor_range_samples,
+            'sensor faults': device.sensor_faults, 'line faults': device.line_faults,
+            'host fault': device.fault or 'none',
+            'stamp latency s': (link.clock.offset_ns * 1e-9 if link.clock else 0.0)}
+        for flag, count in device.flag_counts.items():
+            values[f'device {str(flag.name).lower()} samples'] = count
+        single = len(device.voltage) == 1
+        for i, name in enumerate(self._wiring.wires):
+            prefix = '' if single else f'{name} '
+            values[f'{prefix}measured voltage V'] = device.voltage[i]
+            values[f'{prefix}measured current A'] = device.current[i]
+        return values
 
 
 def main(args: list[str] | None = None) -> int:

@@ -285,18 +285,30 @@ class SafetyLayer:
         leads (None: the voltages this layer returned last, as a supply that applies them
         exactly) and ``currents`` (None, or nan for a wire: not measured; the power then comes
         from the voltage alone). Then the trips are judged, and the commands pass, limited.
+        ``advance`` then ``limit``, in one call.
 
         The list returned is the layer's own, overwritten by the next call.
         """
+        if len(commands) != len(self._out):
+            raise ValueError(f'{len(self._out)} command(s) expected (one per wire), got '
+                             f'{len(commands)}')
+        self.advance(dt, voltages, currents)
+        return self.limit(commands)
+
+    def advance(self, dt: float, voltages: Sequence[float] | None = None,
+                currents: Sequence[float] | None = None) -> None:
+        """
+        Advance the estimates and energy windows over a period that has ended; judge the trips.
+
+        ``voltages`` and ``currents`` as in ``apply``. A device that keeps its own time (the
+        serial backend) calls this for each sample it reports, and ``limit`` for each answer.
+        """
         if not 0.0 < dt < math.inf:
             raise ValueError(f'dt must be a positive number of seconds, got {dt!r}')
-        n = len(self._out)
-        if len(commands) != n:
-            raise ValueError(f'{n} command(s) expected (one per wire), got {len(commands)}')
         out = self._out
         limits = self.limits
         model = self.model
-        for i in range(n):
+        for i in range(len(out)):
             v = out[i] if voltages is None else voltages[i]
             if not math.isfinite(v):
                 v = out[i]  # a bad voltage reading: what was applied
@@ -329,8 +341,19 @@ class SafetyLayer:
                            f'limit {limits.energy_limit:g} J (0 V until '
                            f'{self._release_energy:g} J)')
         self.time += dt
+
+    def limit(self, commands: Sequence[float]) -> list[float]:
+        """
+        Return the voltages to apply for the commanded ones, under the trips judged so far.
+
+        The list returned is the layer's own, overwritten by the next call.
+        """
+        out = self._out
+        n = len(out)
+        if len(commands) != n:
+            raise ValueError(f'{n} command(s) expected (one per wire), got {len(commands)}')
         armed = self.armed
-        v_max = limits.voltage_limit
+        v_max = self.limits.voltage_limit
         for i in range(n):
             command = commands[i]
             if not armed or self.hot[i] or self.spent[i]:

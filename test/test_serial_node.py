@@ -1,0 +1,95 @@
+"""
+The plant node's serial backend over DDS, against the device emulator on a pty (issue 11).
+
+The emulator (``hardware.emulator.Emulator``: rig A behind a pseudo-terminal, the firmware's
+rules) runs in this process, so that a test can inject its faults; the nodes run as processes
+(``graph.Graph``), as in test_nodes.py. The tracking test runs the emulator in its lockstep
+mode (it ticks once each sample has been answered), so that its result does not depend on
+the machine's load; the fault tests run it in realtime, as a board.
+"""
+
+import json
+import os
+
+import numpy as np
+import pytest
+from sma_laguerre_control import analysis
+from sma_laguerre_control.analysis import criteria
+from sma_laguerre_control.hardware.emulator import Emulator
+from sma_laguerre_control.nodes.graph import Graph
+
+pytestmark = [pytest.mark.integration, pytest.mark.ros]
+"""Nodes as processes over DDS (not in make check)."""
+
+assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST'  # conftest.py sets it
+
+LEVELS = [2.0e-3, 1.0e-3, 3.0e-3, 1.5e-3]
+"""The first four levels of sim/references/variable_steps.yaml ..."""
+STEP = 8.0
+"""... 8 s each (the protocol's are 30 s; rig A settles within 4 s): 32 s, about 2 min here."""
+
+
+def serial_params(emulator):
+    """Return the plant's parameters for the emulator's pty and its calibration."""
+    cal = emulator.calibration
+    return {'backend': 'serial', 'serial_port': emulator.path,
+            'position_per_count': cal.m_per_count, 'position_offset': cal.offset_m,
+            'voltage_per_count': cal.volts_per_count, 'current_per_count': cal.amps_per_count,
+            'supply_voltage': cal.supply_voltage}
+
+
+def step_criteria(time, reference, output):
+    """Return (rows, means) of the step criteria of a run."""
+    rows = criteria.steps(time, reference, output)
+    return rows, criteria.means(rows)
+
+
+def offline_criteria():
+    """Return the simulation backend's run of the protocol: the offline closed loop's."""
+    from sma_laguerre_control.core.loop import ClosedLoop
+    from sma_laguerre_control.experiments.runs import make_plant, Spec
+    reference = np.append(np.repeat(LEVELS, int(STEP * 1000)), LEVELS[-1])  # to t = 32 s
+    run = ClosedLoop(Spec('graph', 'graph').loop_settings(), 1e-3).run(
+        make_plant(Spec('graph', 'graph')), reference)
+    return step_criteria(np.arange(reference.size) * 1e-3, reference, run.output)
+
+
+def test_the_graph_tracks_the_variable_steps_through_the_serial_backend(tmp_path):
+    """
+    Through the emulator on a pty, the criteria are within 10 % of the simulation backend's.
+
+    The simulation backend's graph equals the offline closed loop bit for bit (test_nodes.py),
+    so the offline loop stands for it here. What differs on the serial path is what a board
+    adds: the 10-bit ADC (10 um per count), the 8-bit PWM, the duty limit, and the protocol.
+    """
+    domain = 181
+    bag = tmp_path / 'bag'
+    with Emulator('single_wire', 'lockstep') as emulator, \
+            Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
+        for name, params in (
+                ('recorder', {'output': str(bag), 'use_sim_time': True}),
+                ('identifier', {}), ('controller', {}),
+                ('reference_generator', {'levels': LEVELS, 'step_duration': STEP})):
+            graph.start(name, {'time_mode': 'lockstep', **params})
+        graph.start('plant', {'time_mode': 'lockstep', 'wait_for_subscribers': 4,
+                              'start_delay': 0.5, 'duration': STEP * len(LEVELS),
+                              **serial_params(emulator)})
+        assert graph.wait('plant', timeout=600.0) == 0, graph.log_tail('plant')
+        codes = graph.stop()
+        assert all(code == 0 for code in codes.values()), graph.failures(codes)
+        ticks = emulator.ticks
+    signals = analysis.read_bag(bag)
+    samples = int(STEP * len(LEVELS) * 1000) + 1
+    assert signals.time.size == samples  # every sample, none lost
+    assert ticks >= samples
+    np.testing.assert_allclose(np.diff(signals.time), 1e-3, atol=1e-9)
+    assert np.all((signals.applied >= 0.0) & (signals.applied <= 3.0 + 1e-9))
+    rows, serial = step_criteria(signals.time, signals.reference, signals.output)
+    offline_rows, offline = offline_criteria()
+    print('criteria (mean of the steps), serial backend:', json.dumps(serial.as_dict()),
+          'simulation backend:', json.dumps(offline.as_dict()))
+    assert len(rows) == len(offline_rows) == len(LEVELS)
+    for name in ('MO', 'MST', 'MSSE', 'MOS'):
+        ours, theirs = getattr(serial, name), getattr(offline, name)
+        assert ours == pytest.approx(theirs, rel=0.10), (name, ours, theirs)
+
