@@ -37,7 +37,8 @@ plant:
   ros__parameters:
     # rig A (single_wire) or rig B (antagonistic), or a rig file path (read-only)
     rig: single_wire            # sim/rigs/single_wire.yaml
-    # simulation (hardware drivers: not implemented yet) (simulation; read-only)
+    # simulation (the simulated rig) or serial (a board on serial_port, docs/protocol.md)
+    # (simulation, serial; read-only)
     backend: simulation
     # seed of the sensor noise (0 .. 2147483647; read-only)
     seed: 0

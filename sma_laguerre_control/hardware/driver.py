@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 import math
 import threading
 
@@ -89,6 +90,7 @@ class LinkReader:
         self.lost_reason = ''
         """Why the device is not connected ('' while it is)."""
         self.reconnect_interval = reconnect_interval
+        self._reconnected = False  # the next reading is the first of a new session
         self._wake = wake
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -133,6 +135,9 @@ class LinkReader:
             for text in events:
                 self._say(False, text)
             if readings:
+                if self._reconnected:  # the link's count restarts: SerialPlant anchors again
+                    self._reconnected = False
+                    readings[0] = replace(readings[0], reset=True)
                 self.readings.extend(readings)
                 self._wake()
 
@@ -151,6 +156,7 @@ class LinkReader:
                 self.lost_reason = text
                 self._say(True, f'reconnecting: {text}')
             return
+        self._reconnected = True
         self.connected = True
         self.lost_reason = ''
         self._say(False, f'device back on {self.link.port}: firmware '

@@ -155,6 +155,8 @@ class LinkStats:
     """Times the device was lost (LinkLost)."""
     skipped_bytes: int = 0
     """Bytes not part of a decoded frame (garbage, refused frames)."""
+    write_timeouts: int = 0
+    """Writes that timed out (not taken for a loss: a device gone stops sending too)."""
     refused: dict[Reason, int] = field(default_factory=lambda: dict.fromkeys(Reason, 0))
     """Frames refused by the host's reader, by reason (GARBAGE: runs of bytes)."""
 
@@ -527,6 +529,11 @@ class DeviceLink:
     def _write(self, data: bytes) -> None:
         try:
             self._port().write(data)
+        except serial.SerialTimeoutException:
+            # Not a loss: pyserial checks its deadline after writing, so a host that stalled
+            # for write_timeout within the call gets this for bytes that went out. A device
+            # that takes no more bytes sends no samples either: poll's silence says so.
+            self.stats.write_timeouts += 1
         except (serial.SerialException, OSError) as error:
             self._lost(f'the port failed: {error}')
 

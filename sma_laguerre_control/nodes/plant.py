@@ -335,8 +335,10 @@ class PlantNode(ParameterizedNode):
             while spin_once(executor, 0.05):
                 while reader.events:
                     error, text = reader.events.popleft()
-                    (self.get_logger().error if error else self.get_logger().warning)(
-                        f'serial: {text}')
+                    if error:  # one call site per severity: rclpy refuses a change of it
+                        self.get_logger().error(f'serial: {text}')
+                    else:
+                        self.get_logger().warning(f'serial: {text}')
                 readings = reader.readings
                 if readings:
                     while readings:
@@ -348,7 +350,9 @@ class PlantNode(ParameterizedNode):
                 if self._done:
                     break
                 now = monotonic()
-                if not self.lockstep and self._commanded and (
+                if not reader.connected:
+                    self._command_at = now  # no sample to answer: no command is due
+                elif not self.lockstep and self._commanded and (
                         now - self._command_at > self._command_timeout):
                     if not self._command_lapsed:
                         self._command_lapsed = True
@@ -375,7 +379,10 @@ class PlantNode(ParameterizedNode):
             log = self.get_logger()
             while device.events:
                 error, text = device.events.popleft()
-                (log.error if error else log.info)(f'serial: {text}')
+                if error:  # one call site per severity: rclpy refuses a change of it
+                    log.error(f'serial: {text}')
+                else:
+                    log.info(f'serial: {text}')
         if self.safety.event_count != self._events_logged:
             self._log_safety_events()
         self.samples = device.k
@@ -622,10 +629,10 @@ class PlantNode(ParameterizedNode):
             level, message = WARN, f'{self.timeouts} lockstep timeouts (command not answered)'
         if not self.lockstep and self.samples and self.missed > 0.05 * self.samples:
             level, message = ERROR, f'{self.missed} of {self.samples} sample periods missed'
-        if self.serial:
-            level, message = self._serial_status(level, message)
         if self._command_lapsed:
             level, message = ERROR, 'no command: applying 0 V'
+        if self.serial:  # after the lapse: a lost device or a host fault is why none came
+            level, message = self._serial_status(level, message)
         safety = self.safety
         if safety.tripped:
             level, message = ERROR, f'safety trip, 0 V: {safety.reason}'
@@ -695,7 +702,7 @@ class PlantNode(ParameterizedNode):
             'unanswered samples': device.unanswered, 'crc errors': stats.crc_errors,
             'refused frames': stats.frame_errors, 'skipped bytes': stats.skipped_bytes,
             'device resets': stats.resets, 'reconnects': stats.reconnects,
-            'device losses': stats.losses,
+            'device losses': stats.losses, 'write timeouts': stats.write_timeouts,
             'lost share of the last block': device.last_block_lost,
             'sensor out of range samples': device.sensor_range_samples,
             'sensor faults': device.sensor_faults, 'line faults': device.line_faults,
