@@ -18,6 +18,10 @@ name                      type                            carries
 ``reference``             std_msgs/msg/Float64            the set point (m), from any tool
 ``reference_stamped``     sensor_msgs/msg/JointState      lockstep: the set point of a sample
 ``recorder/progress``     std_msgs/msg/Header             stamp of the last sample written
+``self_sensing``          sensor_msgs/msg/JointState      rig A, optional: position[0] the
+                                                          displacement estimated from the wire
+                                                          resistance (m), effort[0] that
+                                                          resistance R (ohm), the sample's stamp
 ========================  ==============================  ===================================
 
 Stamps are builtin_interfaces/Time; the model ticks count integer nanoseconds
@@ -38,6 +42,7 @@ WEIGHTS = 'laguerre_weights'
 REFERENCE = 'reference'
 REFERENCE_STAMPED = 'reference_stamped'
 RECORDER_PROGRESS = 'recorder/progress'
+SELF_SENSING = 'self_sensing'
 PROGRESS = '~/progress'
 """The recorder's own name for it (private: recorder/progress for a node named recorder)."""
 DIAGNOSTICS = '/diagnostics'
@@ -52,14 +57,15 @@ TYPES = {
     REFERENCE: 'std_msgs/msg/Float64',
     REFERENCE_STAMPED: 'sensor_msgs/msg/JointState',
     RECORDER_PROGRESS: 'std_msgs/msg/Header',
+    SELF_SENSING: 'sensor_msgs/msg/JointState',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 """The message type of each topic, as rosbag2 names it."""
 
 RECORDED = (REFERENCE, REFERENCE_STAMPED, MEASUREMENT, COMMAND, WEIGHTS, VOLTAGE_LEFT,
-            VOLTAGE_RIGHT, DIAGNOSTICS)
+            VOLTAGE_RIGHT, SELF_SENSING, DIAGNOSTICS)
 """What the recorder records by default."""
-RECORDED_OPTIONAL = frozenset({REFERENCE_STAMPED, VOLTAGE_LEFT, VOLTAGE_RIGHT})
+RECORDED_OPTIONAL = frozenset({REFERENCE_STAMPED, VOLTAGE_LEFT, VOLTAGE_RIGHT, SELF_SENSING})
 """Recorded topics a graph may lack (realtime runs, rig A) without the recorder warning."""
 
 WEIGHT_LABEL = 'laguerre_weight'

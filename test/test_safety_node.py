@@ -199,3 +199,64 @@ def test_arm_service_and_a_plant_started_disarmed(tmp_path):
         assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
     log = graph.log_tail('plant', 10_000)
     assert 'safety: disarmed (0 V until ~/arm)' in log and '~/arm True: refused' in log, log
+
+
+def test_the_plant_publishes_the_displacement_sensed_from_the_wire_resistance(tmp_path):
+    """
+    Lockstep, rig A with ``self_sensing: single_wire``: the estimate follows the measurement.
+
+    The stand-in controller heats the wire at 3 V for 7 s and lets it cool at the 0.3 V
+    sense voltage for 5 s (R needs a current); self_sensing carries, per sample and with the
+    sample's stamp, the displacement estimated from V / I and that resistance.
+    """
+    domain = 173
+    measured, sensed = {}, {}
+    with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        command = node.create_publisher(Float64, 'voltage_command', 10)
+
+        def key(message):
+            return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+
+        def on_sample(message):
+            measured[key(message)] = message.position[0]
+            command.publish(Float64(data=3.0 if key(message) < 7_000_000_000 else 0.3))
+
+        def on_sensed(message):
+            sensed[key(message)] = (message.position[0], message.effort[0])
+
+        node.create_subscription(JointState, 'joint_states', on_sample, 1000)
+        node.create_subscription(JointState, 'self_sensing', on_sensed, 1000)
+        plant = graph.start('plant', {
+            'time_mode': 'lockstep', 'duration': 12.0, 'wait_for_subscribers': 1,
+            'start_delay': 0.5, 'self_sensing': 'single_wire'})
+        assert spin(240.0, lambda: plant.poll() is not None), graph.log_tail('plant')
+        assert plant.returncode == 0, graph.log_tail('plant')
+        spin(1.0, lambda: len(sensed) >= len(measured))
+    stamps = sorted(measured)
+    assert len(stamps) == 12_001 and sorted(sensed) == stamps  # one estimate per sample
+    y = np.array([measured[k] for k in stamps])
+    d = np.array([sensed[k][0] for k in stamps])
+    r = np.array([sensed[k][1] for k in stamps])
+    assert np.isnan(d[0]) and np.isnan(r[0])  # at rest, before any current: not measured
+    after = np.arange(len(stamps)) >= 200  # the 100 ms moving average has filled
+    error = d[after] - y[after]
+    rms = float(np.sqrt(np.mean(error ** 2)))
+    print(f'self-sensing over DDS: R {np.nanmin(r):.3f} to {np.nanmax(r):.3f} ohm, stroke '
+          f'{1e3 * y.max():.3f} mm, estimate - measurement RMS {1e3 * rms:.4f} mm, max '
+          f'{1e3 * np.abs(error).max():.4f} mm')
+    assert y.max() > 2.5e-3 and y[-1] < y.max() - 1e-3  # it contracted, and extended again
+    assert 5.6 < np.nanmin(r) < np.nanmax(r) < 6.7
+    assert rms < 0.1e-3
+
+
+@pytest.mark.parametrize('params, reason', [
+    ({'self_sensing': 'single_wire', 'rig': 'antagonistic'}, 'rig A (one wire) only'),
+    ({'self_sensing': 'no_such_calibration'}, 'no_such_calibration.yaml'),
+    ({'self_sensing': 'single_wire', 'sample_rate': 500.0}, 'calibrated at 0.001 s per sample'),
+])
+def test_a_self_sensing_calibration_the_plant_cannot_use_is_refused(tmp_path, params, reason):
+    with Graph(174, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
+        graph.start('plant', params)
+        assert graph.wait('plant', timeout=60.0) == 2
+        assert reason in graph.log_tail('plant')

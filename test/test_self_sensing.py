@@ -88,3 +88,31 @@ def test_a_broken_calibration_is_refused(calibration, tmp_path):
 def test_the_low_pass_is_a_causal_moving_average():
     values = np.arange(6, dtype=float)
     assert np.allclose(ss.low_pass(values, 3), [0.0, 0.5, 1.0, 2.0, 3.0, 4.0])
+
+
+def test_the_shipped_calibration_is_what_calibrate_makes(calibration):
+    from sma_laguerre_control.resources import package_directory
+    folder = package_directory('sim', 'self_sensing/single_wire.yaml')
+    shipped = ss.load(folder / 'self_sensing' / 'single_wire.yaml')
+    assert shipped == calibration  # `python -m ...experiments.self_sensing` writes it
+
+
+def test_the_sample_by_sample_estimate_is_the_offline_one(calibration):
+    rig = ss.SingleWire(ss.load_rig('single_wire'))
+    record = ss.record(rig, ss.steps(rig.supply_limit, duration=15.0, seed=3))
+    v, i = record.measured(0.01, seed=4)
+    offline = ss.estimate(calibration, v, i)
+    sensor = ss.SelfSensor(calibration)
+    sensor.RESUM = 1000  # renew the running sum often in this run too
+    online = np.array([sensor.update(a, b) for a, b in zip(v, i)])
+    np.testing.assert_allclose(online, offline, rtol=0, atol=1e-12)
+    assert sensor.resistance == pytest.approx(v[-1] / i[-1] - calibration.lead_resistance)
+
+
+def test_without_a_current_the_estimate_is_held_and_r_is_not_a_number(calibration):
+    sensor = ss.SelfSensor(calibration)
+    assert math.isnan(sensor.update(0.0, 0.0))  # nothing measured yet
+    held = sensor.update(0.3, 0.3 / 8.0)
+    for voltage, current in ((0.0, 0.0), (math.nan, 0.1), (1.0, math.inf), (0.3, 1e-5)):
+        assert sensor.update(voltage, current) == held and math.isnan(sensor.resistance)
+    assert sensor.update(0.3, 0.3 / 8.0) == pytest.approx(held)

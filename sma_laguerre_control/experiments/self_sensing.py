@@ -33,161 +33,26 @@ voltage (``SENSE_VOLTAGE``, 0.3 V: the wire warms by about 1 K). A closed loop t
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
-import math
+from dataclasses import dataclass
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from ..plant import SingleWire
+from ..plant.self_sensing import (  # noqa: F401 (re-exported: the offline API in one place)
+    Calibration, DT, estimate, KIND, load, low_pass, MIN_CURRENT, resistance, save, SelfSensor,
+    WINDOW)
 from ..scenario.rigs import load_rig
 
-DT = 1e-3
-"""Sample period of V, I and the displacement, s (the rigs' 1 kHz)."""
-WINDOW = 0.1
-"""The moving average on R, s (100 samples at 1 kHz: a 50 ms lag, noise / 10)."""
 SENSE_VOLTAGE = 0.3
 """The lowest voltage of every sequence, V: a current to measure R with (module docstring)."""
-MIN_CURRENT = 1e-4
-"""At or below this current, A, R = V / I says nothing: ``estimate`` refuses it."""
 DEGREE = 2
 """Degree of the polynomial R -> displacement."""
 CALIBRATION_NOISE = 0.01
 """Noise std on V and on I during the calibration sweep, a fraction of the reading."""
 NOISE_LEVELS = (0.0, 0.01, 0.03)
 """The noise levels ``evaluate`` reports (std, fraction of the reading of V and of I)."""
-KIND = 'wire_resistance_calibration'
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """A map from the wire's resistance (ohm) to the displacement (m), and where it came from."""
-
-    coefficients: tuple[float, ...]
-    """Polynomial in (R - resistance_high) / ohm, ascending powers, m."""
-    resistance_low: float
-    """The lowest resistance of the calibration (contracted), ohm."""
-    resistance_high: float
-    """The highest (at rest, martensite), ohm."""
-    lead_resistance: float
-    """Resistance in series outside the wire, subtracted from V / I, ohm."""
-    window: float = WINDOW
-    """The moving average on R, s."""
-    sample_period: float = DT
-    """The sample period the window is counted in, s."""
-    residual_heating: float = math.nan
-    """RMS residual of the fit on the sweep's rising half, m."""
-    residual_cooling: float = math.nan
-    """RMS residual on the falling half, m."""
-    source: dict[str, Any] = field(default_factory=dict)
-    """How it was made: rig, sweep, noise, seed."""
-
-    def __post_init__(self) -> None:
-        """Refuse a calibration that is not a monotone map over a range of resistances."""
-        if not 0.0 < self.resistance_low < self.resistance_high < math.inf:
-            raise ValueError('need 0 < resistance_low < resistance_high, got '
-                             f'{self.resistance_low!r}, {self.resistance_high!r}')
-        if not self.coefficients or not all(math.isfinite(c) for c in self.coefficients):
-            raise ValueError(f'coefficients must be finite numbers, got {self.coefficients!r}')
-        if not 0.0 < self.sample_period <= self.window < math.inf:
-            raise ValueError('need 0 < sample_period <= window, got '
-                             f'{self.sample_period!r}, {self.window!r}')
-        r = np.linspace(self.resistance_low, self.resistance_high, 200)
-        if np.any(np.diff(self.displacement(r)) > 1e-9):
-            raise ValueError('the calibration is not monotone: the displacement must fall as '
-                             'the resistance rises over the calibrated range')
-
-    @property
-    def samples(self) -> int:
-        """Return the moving average's length in samples."""
-        return max(1, round(self.window / self.sample_period))
-
-    def displacement(self, resistance: np.ndarray) -> np.ndarray:
-        """Return the map at each wire resistance (ohm), in m, clipped to the range."""
-        r = np.clip(resistance, self.resistance_low, self.resistance_high)
-        return np.polynomial.polynomial.polyval(r - self.resistance_high,
-                                                np.asarray(self.coefficients))
-
-    @property
-    def stroke(self) -> float:
-        """Return the calibrated stroke, m (displacement at R low less at R high)."""
-        ends = self.displacement(np.array([self.resistance_low, self.resistance_high]))
-        return float(ends[0] - ends[1])
-
-
-def save(calibration: Calibration, path: str | os.PathLike[str]) -> Path:
-    """Write a calibration to a YAML file, every value with its unit; return the path."""
-    import yaml
-    c = asdict(calibration)
-    document = {
-        'kind': KIND,
-        'description': 'wire resistance R = V / I - R_lead (ohm) -> displacement (m), '
-                       'd = sum c_k (R - resistance_high)^k, clipped to the range',
-        'coefficients': {'value': [float(v) for v in c['coefficients']],
-                         'unit': 'm/ohm^k, k = 0, 1, ...'},
-        **{name: {'value': float(c[name]), 'unit': unit} for name, unit in (
-            ('resistance_low', 'ohm'), ('resistance_high', 'ohm'), ('lead_resistance', 'ohm'),
-            ('window', 's'), ('sample_period', 's'), ('residual_heating', 'm'),
-            ('residual_cooling', 'm'))},
-        'source': c['source'],
-    }
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(yaml.safe_dump(document, sort_keys=False))
-    return out
-
-
-def load(path: str | os.PathLike[str]) -> Calibration:
-    """Read a calibration written by ``save``; refuse another kind of file (ValueError)."""
-    import yaml
-    document = yaml.safe_load(Path(path).read_text())
-    if not isinstance(document, dict) or document.get('kind') != KIND:
-        raise ValueError(f'{path}: not a {KIND} file')
-    units = {'resistance_low': 'ohm', 'resistance_high': 'ohm', 'lead_resistance': 'ohm',
-             'window': 's', 'sample_period': 's', 'residual_heating': 'm',
-             'residual_cooling': 'm'}
-    values: dict[str, Any] = {}
-    for name, unit in units.items():
-        entry = document[name]
-        if entry.get('unit') != unit:
-            raise ValueError(f'{path}: {name} must be in {unit}, got {entry.get("unit")!r}')
-        values[name] = float(entry['value'])
-    return Calibration(coefficients=tuple(float(v) for v in document['coefficients']['value']),
-                       source=dict(document.get('source') or {}), **values)
-
-
-def resistance(calibration: Calibration, voltage: Sequence[float] | np.ndarray,
-               current: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Return the wire resistance V / I - R_lead (ohm) of each sample, unfiltered."""
-    v = np.asarray(voltage, dtype=float)
-    i = np.asarray(current, dtype=float)
-    if v.shape != i.shape or v.ndim != 1 or v.size == 0:
-        raise ValueError(f'voltage and current must be 1-D of one length, got {v.shape}, '
-                         f'{i.shape}')
-    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(i))):
-        raise ValueError('voltage and current must be finite numbers (found nan or inf)')
-    low = np.flatnonzero(i <= MIN_CURRENT)
-    if low.size:
-        raise ValueError(f'current at or below {MIN_CURRENT:g} A at sample {low[0]}: '
-                         'R = V / I is not measured there (keep a sense voltage)')
-    return v / i - calibration.lead_resistance
-
-
-def low_pass(values: np.ndarray, samples: int) -> np.ndarray:
-    """Return the causal moving average over ``samples`` (fewer at the start)."""
-    sums = np.cumsum(np.concatenate(([0.0], values)))
-    index = np.arange(1, values.size + 1)
-    start = np.maximum(index - samples, 0)
-    return np.asarray((sums[index] - sums[start]) / (index - start))
-
-
-def estimate(calibration: Calibration, voltage: Sequence[float] | np.ndarray,
-             current: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Return the displacement (m) estimated from measured V (V) and I (A), sample by sample."""
-    r = resistance(calibration, voltage, current)
-    return calibration.displacement(low_pass(r, calibration.samples))
 
 
 @dataclass
@@ -376,8 +241,12 @@ def figure(calibration: Calibration, evaluation: Evaluation,
     return out
 
 
+SHIPPED = ('sim', 'self_sensing', 'single_wire.yaml')
+"""Where ``main`` writes rig A's calibration in the checkout (the plant node's default)."""
+
+
 def main() -> None:
-    """Calibrate, evaluate, print the accuracy and write docs/figures/self_sensing.png."""
+    """Calibrate, evaluate, print the accuracy; write the calibration file and the figure."""
     calibration = calibrate()
     evaluation = evaluate(calibration)
     print(f'stroke {1e3 * calibration.stroke:.3f} mm, R {calibration.resistance_low:.3f} to '
@@ -388,6 +257,7 @@ def main() -> None:
         print(f'noise {100 * acc.noise:g} %: RMS {acc.rms_mm:.4f} mm ({acc.rms_pct:.2f} %), '
               f'max {acc.max_mm:.4f} mm ({acc.max_pct:.2f} %)')
     root = Path(__file__).resolve().parents[2]
+    print(save(calibration, root.joinpath(*SHIPPED)))
     print(figure(calibration, evaluation, root / 'docs' / 'figures' / 'self_sensing.png'))
 
 
