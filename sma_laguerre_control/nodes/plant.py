@@ -66,6 +66,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from functools import partial
 from operator import attrgetter, itemgetter
+from pathlib import Path
 import sys
 from time import monotonic
 from typing import Any, NamedTuple
@@ -82,12 +83,15 @@ from .process import executor_for, main_for, spin_once
 from .qos import CLOCK_QOS, SAMPLE_QOS
 from .schema import Param, SHARED
 from ..contract import (
-    CLOCK, COMMAND, MEASUREMENT, RECORDER_PROGRESS, stamp_nanoseconds, VOLTAGE_LEFT, VOLTAGE_RIGHT)
+    CLOCK, COMMAND, MEASUREMENT, RECORDER_PROGRESS, SELF_SENSING, stamp_nanoseconds, VOLTAGE_LEFT,
+    VOLTAGE_RIGHT)
 from ..core.model_rate import sample_stamp_ns
 from ..hardware.driver import check_device, LinkReader, SerialPlant
 from ..hardware.emulator import SUPPLY_VOLTAGE
 from ..hardware.link import BAUD, Calibration, DeviceLink, LinkError
 from ..hardware.protocol import Status
+from ..plant.self_sensing import load as load_self_sensing, SelfSensor
+from ..resources import package_directory
 from ..safety import SafetyLayer, SafetyLimits, ThermalModel
 from ..scenario.disturbances import load_disturbances
 from ..scenario.files import ScenarioError
@@ -115,6 +119,9 @@ PARAMS: tuple[Param, ...] = SHARED + (
           0, 100, read_only=True),
     Param('start_delay', 0.0, 'lockstep: wall time to wait after that (lets discovery settle)',
           0.0, 60.0, read_only=True, unit='s'),
+    Param('self_sensing', '', 'rig A: a wire resistance -> displacement calibration (in '
+          'sim/self_sensing, e.g. single_wire, or a path); publishes self_sensing from the '
+          'measured V and I; empty: off', read_only=True),
 )
 
 _LIMITS = SafetyLimits()
@@ -268,6 +275,7 @@ class PlantNode(ParameterizedNode):
         self.link: DeviceLink | None = None
         self.device: SerialPlant | None = None
         self.reader: LinkReader | None = None
+        self._self_sensor, self._sensing = self._self_sensing(v['self_sensing'])
         if self.serial:
             self._open_device()
         self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
@@ -284,6 +292,43 @@ class PlantNode(ParameterizedNode):
             f'{limits.temperature_limit:g} degC (back below {limits.release_temperature:g}), '
             f'{limits.energy_limit:g} J per {limits.energy_window:g} s, '
             f'{limits.voltage_limit:g} V at most')
+
+    # Self-sensing ---------------------------------------------------------------------------
+    def _self_sensing(self, name: str) -> tuple[SelfSensor | None, JointState | None]:
+        """Return the estimator and its message for the ``self_sensing`` parameter (or Nones)."""
+        if not name:
+            return None, None
+        if self.rig.channels != 1:
+            raise ConfigurationError('self_sensing: rig A (one wire) only; this rig has '
+                                     f'{self.rig.channels} wires')
+        path = Path(name)
+        if not path.suffix:  # a name: the shipped calibrations
+            path = package_directory('sim', 'self_sensing') / 'self_sensing' / f'{name}.yaml'
+        try:
+            calibration = load_self_sensing(path)
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise ConfigurationError(f'self_sensing: {path}: {error}') from None
+        if abs(calibration.sample_period - self.dt) > 1e-12:
+            raise ConfigurationError(
+                f'self_sensing: {path} was calibrated at {calibration.sample_period:g} s per '
+                f'sample, the sample period is {self.dt:g} s')
+        message = JointState()
+        message.name = list(self._message.name)
+        message.position = [0.0]
+        message.effort = [0.0]
+        self._sensing_publisher = self.create_publisher(JointState, SELF_SENSING, SAMPLE_QOS)
+        self.get_logger().info(f'self_sensing: {path} ({calibration.resistance_low:.3f} to '
+                               f'{calibration.resistance_high:.3f} ohm)')
+        return SelfSensor(calibration), message
+
+    def _publish_self_sensing(self, voltage: float, current: float) -> None:
+        """Publish the estimate of this sample (the stamp is joint_states')."""
+        sensor, message = self._self_sensor, self._sensing
+        assert sensor is not None and message is not None
+        message.position[0] = sensor.update(voltage, current)
+        message.effort[0] = sensor.resistance
+        message.header.stamp = self._message.header.stamp
+        self._sensing_publisher.publish(message)
 
     # The serial backend ---------------------------------------------------------------------
     def _open_device(self) -> None:
@@ -397,6 +442,8 @@ class PlantNode(ParameterizedNode):
         message.velocity[0] = 0.0  # not measured
         message.effort[0] = self._applied
         self._publisher.publish(message)
+        if self._self_sensor is not None:
+            self._publish_self_sensing(device.voltage[0], device.current[0])
         if self._duration and device.k * self.dt >= self._duration:
             self._done = True
 
@@ -520,6 +567,8 @@ class PlantNode(ParameterizedNode):
         message.velocity[0] = self.rig.velocity
         message.effort[0] = self._applied
         self._publisher.publish(message)
+        if self._self_sensor is not None:  # V and I of the period, as a board measures them
+            self._publish_self_sensing(self._applied, self._currents[0])
 
     def _tick(self) -> None:
         """Realtime: integrate over the wall time elapsed, in whole sample periods; publish."""
