@@ -3,13 +3,14 @@ The serial backend's faults over DDS, one test each, against the device emulator
 
 The emulator (``hardware.emulator.Emulator``, realtime: a tick every millisecond of wall time,
 as a board) runs in this process behind a symlink to its pty, so that a test injects its
-faults and can plug the cable back by starting a new emulator on the same link path. The
-plant runs as a process (``graph.Graph``) on ``backend: serial``; a probe node stands in for
-the controller: 1 V for every sample it receives (except the stuck-sensor test, which runs
-the real identifier and controller). Each test checks that the wire goes to 0 V in time (on
-the samples' stamps: ``effort`` is the voltage the device drove over the period before each
-sample), that /diagnostics says why, and that the wire and the status come back when the
-fault clears. The times measured are printed (``pytest -s``).
+faults, and plugs the cable back by starting a new emulator on the same link path. The plant
+runs as a process (``graph.Graph``) on ``backend: serial``, armed (config/single_wire.yaml); a
+probe node stands in for the controller: 1 V for every sample it receives (the stuck-sensor
+test runs the real identifier and controller instead). Each test checks that the wire goes to
+0 V in time, on the samples' stamps (``effort`` is the voltage the device drove over the
+period before each sample, so 0 V shows as effort 0 in the samples after the fault), that
+/diagnostics says why, and that the wire and the status come back when the fault clears. The
+times measured are printed (``pytest -s``).
 """
 
 from contextlib import contextmanager, ExitStack
@@ -23,6 +24,7 @@ import numpy as np
 import pytest
 from ros_probe import probe
 from sensor_msgs.msg import JointState
+from sma_laguerre_control.core.sample_guard import FAULT, for_rig, SampleGuard
 from sma_laguerre_control.hardware.emulator import Emulator
 from sma_laguerre_control.nodes.graph import Graph
 from std_msgs.msg import Float64
@@ -37,9 +39,11 @@ OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
 VOLTS = 1.0
 """What the stand-in controller commands."""
 PWM_STEP = 4.0 / 255
-"""One step of the emulated board's 8-bit PWM on its 4 V supply: 1 V drives 64 / 255 of it."""
-PERIOD_NS = 1_000_000
-"""The sample period, ns (1 kHz)."""
+"""One step of the emulated board's 8-bit PWM on its 4 V supply (1 V drives 64 / 255 of it)."""
+MS = 1_000_000
+"""A millisecond in ns: the sample period (1 kHz)."""
+REFERENCE = 2.005e-3
+"""The stuck-sensor test's reference, m: 2 mm, half-way between two readings (10 um each)."""
 
 
 @pytest.fixture(autouse=True)
@@ -47,10 +51,9 @@ def timely_emulator():
     """
     Let the emulator's thread take the GIL within 0.1 ms instead of 5 ms (Python's default).
 
-    The emulator ticks in a thread of this process, beside the probe's callbacks; with the
-    default switch interval a tick can wait 5 ms for the GIL, and the ticks it misses are
-    samples lost to the host (as a board that misses its ticks), which the plant counts
-    towards its line fault.
+    The emulator ticks in a thread of this process, beside the probe's callbacks. The ticks it
+    misses are samples lost to the host, as those of a board that missed its ticks, and the
+    plant counts them towards its line fault (more than 20 % of a block of 100).
     """
     interval = sys.getswitchinterval()
     sys.setswitchinterval(1e-4)
@@ -58,26 +61,48 @@ def timely_emulator():
     sys.setswitchinterval(interval)
 
 
+def board(link):
+    """
+    Return a started realtime emulator of rig A on ``link``, its thread ahead of the others.
+
+    A board has a processor of its own; the emulator shares this machine with other tests, so
+    its thread asks for a higher priority (nice -10; ignored without the right to).
+    """
+    emulator = Emulator('single_wire', 'realtime', link=link)
+    nice = os.getpriority(os.PRIO_PROCESS, 0)  # on Linux, this thread's
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, -10)  # the emulator's thread inherits it
+    except OSError:
+        pass
+    try:
+        return emulator.start()
+    finally:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+
+
 def driven(effort):
     """Return whether an effort is the commanded 1 V, at the PWM's resolution."""
     return abs(effort - VOLTS) <= PWM_STEP
 
 
-class Controller:
+class Probe:
     """
-    The probe standing in for the controller: 1 V on voltage_command for every sample.
+    The test's node: keeps each sample, every /diagnostics status, and may answer with 1 V.
 
-    Keeps each sample as (stamp ns, position, effort) in ``samples``, and the plant's
-    /diagnostics statuses as (number of samples received before it, status) in ``statuses``.
+    ``samples``: (stamp ns, position, effort) of each joint_states received; ``statuses``:
+    (number of samples received before it, DiagnosticStatus). With ``answer`` it stands in
+    for the controller: 1 V on voltage_command for every sample.
     """
 
-    def __init__(self, node, spin, volts=VOLTS):
+    def __init__(self, node, spin, answer=True):
+        self.node = node
         self.spin = spin
         self.samples = []
         self.statuses = []
-        self.answering = True
-        self._command = Float64(data=volts)
-        self._publisher = node.create_publisher(Float64, 'voltage_command', 100)
+        self.answer = answer
+        self._command = Float64(data=VOLTS)
+        if answer:
+            self._publisher = node.create_publisher(Float64, 'voltage_command', 100)
         node.create_subscription(JointState, 'joint_states', self._on_sample, 1000)
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50)
 
@@ -85,34 +110,49 @@ class Controller:
         stamp = message.header.stamp
         self.samples.append((stamp.sec * 1_000_000_000 + stamp.nanosec, message.position[0],
                              message.effort[0]))
-        if self.answering:
+        if self.answer:
             self._publisher.publish(self._command)
 
     def _on_diagnostics(self, message):
-        self.statuses += [(len(self.samples), s) for s in message.status if s.name == 'plant']
+        self.statuses += [(len(self.samples), s) for s in message.status]
+
+    def mark(self):
+        """Return (number of samples so far, stamp of the last one, ns)."""
+        return len(self.samples), self.samples[-1][0]
 
     def driving(self, samples=200, seconds=60.0):
-        """Wait until the last ``samples`` samples all have 1 V; return whether they did."""
+        """Wait until the last ``samples`` samples all had 1 V; return whether they did."""
         def steady():
             tail = self.samples[-samples:]
             return len(tail) == samples and all(driven(e) for _, _, e in tail)
         return self.spin(seconds, steady)
 
-    def status(self, since, predicate, seconds=10.0):
-        """Wait for a status received after sample ``since`` that ``predicate`` takes; return it."""
+    def until_sample(self, predicate, seconds=10.0):
+        """Wait until the newest sample (stamp, position, effort) is one ``predicate`` takes."""
+        return self.spin(seconds, lambda: bool(self.samples) and predicate(*self.samples[-1]))
+
+    def status(self, name, since, *matches, seconds=10.0):
+        """
+        Wait for a status of node ``name`` received after sample ``since``; return it or None.
+
+        It must be one of ``matches``: (level, words that all appear in its message).
+        """
         def found():
-            return next((s for n, s in self.statuses[::-1] if n >= since and predicate(s)), None)
+            return next((s for n, s in self.statuses if n >= since and s.name == name and any(
+                s.level == level and all(w in s.message for w in words)
+                for level, *words in matches)), None)
         self.spin(seconds, lambda: found() is not None)
         return found()
-
-    def wait_samples(self, count, seconds=10.0):
-        """Wait until ``count`` samples in all have been received; return whether they were."""
-        return self.spin(seconds, lambda: len(self.samples) >= count)
 
     def arrays(self, start=0):
         """Return (stamps ns, positions, efforts) of the samples from index ``start``."""
         stamps, positions, efforts = zip(*self.samples[start:])
         return np.array(stamps), np.array(positions), np.array(efforts)
+
+    def history(self, name, last=6):
+        """Return the last statuses of node ``name`` as text (for an assertion's message)."""
+        mine = [(n, s) for n, s in self.statuses if s.name == name]
+        return '\n'.join(f'after {n} samples: {s.level!r} {s.message}' for n, s in mine[-last:])
 
 
 def values_of(status):
@@ -120,182 +160,311 @@ def values_of(status):
     return {kv.key: kv.value for kv in status.values}
 
 
-def describe(statuses, last=5):
-    """Return the last statuses as text (for an assertion's message)."""
-    return '\n'.join(f'{n}: {s.level!r} {s.message}' for n, s in statuses[-last:])
-
-
-@contextmanager
-def board_and_plant(tmp_path, domain, **params):
-    """
-    Yield (emulators, graph, controller): a realtime emulator on tmp_path / 'tty', the plant.
-
-    ``emulators`` is an ExitStack's list: the first emulator, and any a test starts (each is
-    stopped at the end). The plant is armed (config/single_wire.yaml) and 1 V flows.
-    """
-    link = tmp_path / 'tty'
-    with ExitStack() as stack:
-        emulator = stack.enter_context(Emulator('single_wire', 'realtime', link=link))
-        graph = stack.enter_context(
-            Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs'))
-        node, spin = stack.enter_context(probe(domain))
-        controller = Controller(node, spin)
-        graph.start('plant', {**serial_params(emulator), 'serial_port': str(link),
-                              'time_mode': 'realtime', **params})
-        assert controller.driving(), graph.log_tail('plant')
-        controller.stack = stack
-        controller.link = link
-        yield emulator, graph, controller
-        codes = graph.stop()
-        assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
-
-
-def first_index(efforts, start, predicate):
-    """Return the first index from ``start`` whose effort ``predicate`` takes (or None)."""
-    for index in range(start, len(efforts)):
-        if predicate(efforts[index]):
-            return index
-    return None
+def first(values, start, predicate):
+    """Return the first index from ``start`` whose value ``predicate`` takes (None: none)."""
+    return next((i for i in range(start, len(values)) if predicate(values[i])), None)
 
 
 def ms(nanoseconds):
-    """Return nanoseconds as milliseconds (for the prints)."""
-    return nanoseconds / 1e6
+    """Return nanoseconds in milliseconds (for the prints)."""
+    return nanoseconds / MS
+
+
+@contextmanager
+def board_and_plant(tmp_path, domain, answer=True, nodes=()):
+    """
+    Yield (emulator, graph, probe): a board on tmp_path / 'tty', the plant on it, and the probe.
+
+    ``nodes`` are started before the plant (with the rig's config). Once the plant runs, the
+    probe waits for 200 samples in a row at 1 V when it answers them (the wire is driven).
+    ``probe.stack`` takes any other emulator a test starts (``probe.link``: the link path), so
+    that it is stopped at the end.
+    """
+    link = tmp_path / 'tty'
+    with ExitStack() as stack:
+        emulator = board(link)
+        stack.callback(emulator.stop)
+        graph = stack.enter_context(
+            Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs'))
+        node, spin = stack.enter_context(probe(domain))
+        test_probe = Probe(node, spin, answer)
+        test_probe.stack, test_probe.link = stack, link
+        for name in nodes:
+            graph.start(name)
+        graph.start('plant', {**serial_params(emulator), 'serial_port': str(link),
+                              'time_mode': 'realtime'})
+        if answer:
+            assert test_probe.driving(), graph.log_tail('plant')
+        else:
+            assert test_probe.spin(60.0, lambda: len(test_probe.samples) > 100), (
+                graph.log_tail('plant'))
+        yield emulator, graph, test_probe
+        codes = graph.stop()
+        assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
 
 
 def test_a_pulled_cable_is_device_lost_and_the_node_reconnects_when_plugged_back(tmp_path):
     """
     The pty closes: ERROR 'device lost'; a new device on the same link: samples, 0 V, 1 V.
 
-    A pulled cable's 0 V is the board's own command timeout (20 periods without a command):
-    the emulator cannot show it once its pty has closed, since nothing carries its samples any
-    more; the test checks what the host can see: the loss said, the reconnection, a fresh
-    device starting at duty 0, then the commands again.
+    A pulled cable's 0 V is the board's own command timeout (20 periods without a command),
+    which the emulator cannot show once its pty has closed: nothing carries its samples any
+    more. What the host can see is checked: the loss said, no sample while the cable is out,
+    the reconnection, a fresh device starting at duty 0, then the commands on the wire again,
+    the count going on (stamps never go back).
     """
-    with board_and_plant(tmp_path, 60) as (emulator, graph, controller):
-        before = len(controller.samples)
+    with board_and_plant(tmp_path, 60) as (emulator, graph, test_probe):
+        start, _ = test_probe.mark()
         emulator.pull_cable()
-        lost = controller.status(before, lambda s: s.level == ERROR and 'device lost' in (
-            s.message))
-        assert lost is not None, describe(controller.statuses) + graph.log_tail('plant')
-        during = len(controller.samples)
-        controller.spin(0.5)
-        assert len(controller.samples) == during  # nothing comes from a pulled cable
+        lost = test_probe.status('plant', start, (ERROR, 'device lost'))
+        assert lost is not None, test_probe.history('plant') + graph.log_tail('plant')
+        out = len(test_probe.samples)
+        test_probe.spin(0.3)
+        assert len(test_probe.samples) == out  # nothing comes through a pulled cable
         plugged_ns = time.time_ns()
-        controller.stack.enter_context(Emulator('single_wire', 'realtime',
-                                                link=controller.link))
-        assert controller.wait_samples(during + 100), graph.log_tail('plant')
-        assert controller.driving(), graph.log_tail('plant')
-        back = controller.status(len(controller.samples), lambda s: s.level == OK)
-        assert back is not None, describe(controller.statuses)
+        test_probe.stack.callback(board(test_probe.link).stop)
+        assert test_probe.driving(), graph.log_tail('plant')
+        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        assert back is not None, test_probe.history('plant')
+    stamps, _, efforts = test_probe.arrays()
+    assert np.all(np.diff(stamps) > 0), 'a sample published again, or stamps going back'
+    stamps, efforts = stamps[out:], efforts[out:]
+    assert stamps[0] > plugged_ns  # the new device's (the stamps are wall-clock time)
+    one = first(efforts, 0, driven)
+    assert efforts[0] == 0.0 and np.all(efforts[:one] == 0.0)  # a fresh device: duty 0
+    print(f'pulled cable: {lost.message!r}; plugged back: the first sample '
+          f'{ms(stamps[0] - plugged_ns):.0f} ms after, {one} at 0 V, 1 V '
+          f'{ms(stamps[one] - plugged_ns):.0f} ms after; OK again')
+    assert int(values_of(back)['reconnects']) >= 1 and values_of(back)['connected'] == 'True'
     log = graph.log_tail('plant', 10_000)
-    stamps, _, efforts = controller.arrays(during)
-    assert stamps[0] > plugged_ns
-    assert efforts[0] == 0.0  # a fresh device starts at duty 0
-    one = first_index(efforts, 0, driven)
-    assert one is not None and np.all(efforts[:one] == 0.0)
-    print(f'pulled cable: ERROR {lost.message!r}; plugged back: first sample after '
-          f'{ms(stamps[0] - plugged_ns):.0f} ms, 1 V after {ms(stamps[one] - plugged_ns):.0f} '
-          f'ms ({one} samples at 0 V), OK again')
     assert 'device lost' in log and 'device back on' in log, log
-    assert int(values_of(back)['reconnects']) >= 1
 
 
 def test_a_device_reset_drives_0_v_and_the_commands_resume(tmp_path):
-    """The device restarts (duty 0, RESET until greeted): 0 V, 'device reset', then 1 V."""
-    with board_and_plant(tmp_path, 61) as (emulator, graph, controller):
-        before = len(controller.samples)
-        resets = controller.status(0, lambda s: True)
+    """The device restarts (duty 0, RESET until greeted): 0 V at once, 'device reset', 1 V."""
+    with board_and_plant(tmp_path, 61) as (emulator, graph, test_probe):
+        start, before_ns = test_probe.mark()
         emulator.reset()
-        assert controller.spin(10.0, lambda: controller.samples[-1][2] == 0.0)
-        assert controller.driving(), graph.log_tail('plant')
-        back = controller.status(len(controller.samples),
-                                 lambda s: s.level == OK and values_of(s)['device resets'] == '1')
-        assert back is not None, describe(controller.statuses)
-    stamps, _, efforts = controller.arrays(before - 1)
-    zero = first_index(efforts, 1, lambda e: e == 0.0)
-    one = first_index(efforts, zero, driven)
-    assert zero is not None and one is not None
-    print(f'device reset: 0 V {ms(stamps[zero] - stamps[0]):.0f} ms after the last sample '
+        assert test_probe.until_sample(lambda stamp, y, u: u == 0.0)
+        assert test_probe.driving(), graph.log_tail('plant')
+        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        assert back is not None, test_probe.history('plant')
+    stamps, _, efforts = test_probe.arrays(start)
+    zero = first(efforts, 0, lambda u: u == 0.0)
+    one = first(efforts, zero, driven)
+    print(f'device reset: 0 V {ms(stamps[zero] - before_ns):.0f} ms after the last sample '
           f'before it, 1 V {ms(stamps[one] - stamps[zero]):.0f} ms after that; OK again')
-    assert values_of(resets)['device resets'] == '0'
+    assert 0 < stamps[zero] - before_ns <= 100 * MS
+    assert np.all(np.diff(test_probe.arrays()[0]) > 0)  # the stamps go on across the reset
+    assert values_of(back)['device resets'] == '1'  # the device's count of resets
     log = graph.log_tail('plant', 10_000)
     assert 'device reset detected' in log, log
 
 
 def test_corrupted_bytes_cut_the_wire_until_the_line_is_clean(tmp_path):
-    """About half the samples lost: 0 V within 0.3 s of samples, ERROR 'the line lost'."""
-    with board_and_plant(tmp_path, 62) as (emulator, graph, controller):
-        before = len(controller.samples)
+    """About half the sample frames lost: 0 V within 0.3 s of samples, ERROR 'the line lost'."""
+    with board_and_plant(tmp_path, 62) as (emulator, graph, test_probe):
+        start, before_ns = test_probe.mark()
         emulator.corrupt(0.05)
-        assert controller.spin(10.0, lambda: controller.samples[-1][2] == 0.0)
-        cut = controller.status(before, lambda s: s.level == ERROR and 'the line lost' in (
-            s.message))
-        assert cut is not None, describe(controller.statuses)
-        controller.spin(0.5)
-        clean = len(controller.samples)
+        assert test_probe.until_sample(lambda stamp, y, u: u == 0.0)
+        cut = test_probe.status('plant', start, (ERROR, 'the line lost'))
+        assert cut is not None, test_probe.history('plant')
+        test_probe.spin(0.3)
+        clean, clean_ns = test_probe.mark()
         emulator.corrupt(0.0)
-        assert controller.driving(), graph.log_tail('plant')
-        back = controller.status(len(controller.samples), lambda s: s.level == OK)
-        assert back is not None, describe(controller.statuses)
-    stamps, _, efforts = controller.arrays(before - 1)
-    zero = first_index(efforts, 1, lambda e: e == 0.0)
-    assert zero is not None
-    held = efforts[zero:clean - before + 1]
-    assert np.all(held == 0.0)
-    one = first_index(efforts, clean - before + 1, driven)
-    print(f'corrupted bytes: 0 V {ms(stamps[zero] - stamps[0]):.0f} ms after the last sample '
-          f'before, {cut.message!r}; 1 V {ms(stamps[one] - stamps[clean - before]):.0f} ms '
-          f'after the line is clean; OK again')
-    assert stamps[zero] - stamps[0] <= 0.3e9
+        assert test_probe.driving(), graph.log_tail('plant')
+        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        assert back is not None, test_probe.history('plant')
+    stamps, _, efforts = test_probe.arrays()
+    zero = first(efforts, start, lambda u: u == 0.0)
+    one = first(efforts, clean, driven)
+    print(f'corrupted bytes: 0 V {ms(stamps[zero] - before_ns):.0f} ms after the last sample '
+          f'before, {cut.message!r}; 1 V {ms(stamps[one] - clean_ns):.0f} ms after the line '
+          'was clean; OK again')
+    assert stamps[zero] - before_ns <= 300 * MS
+    assert np.all(efforts[zero:clean] == 0.0)  # for as long as the line loses samples
+    assert int(values_of(back)['line faults']) >= 1
 
 
 @pytest.mark.parametrize('fault', ['low', 'high'])
 def test_a_sensor_out_of_range_is_nan_and_0_v_until_20_good_samples(tmp_path, fault):
-    """The reading at a rail of the ADC: NaN and 0 V from the next sample or two, ERROR."""
+    """The reading at a rail of the ADC: NaN, 0 V from the next sample or two, ERROR; back."""
     with board_and_plant(tmp_path, 63 if fault == 'low' else 64) as (
-            emulator, graph, controller):
-        before = len(controller.samples)
+            emulator, graph, test_probe):
+        start, before_ns = test_probe.mark()
         emulator.sensor_fault(fault)
-        assert controller.spin(10.0, lambda: controller.samples[-1][2] == 0.0)
-        cut = controller.status(before, lambda s: s.level == ERROR and (
-            'position sensor out of range' in s.message))
-        assert cut is not None, describe(controller.statuses)
-        good = len(controller.samples)
+        assert test_probe.until_sample(lambda stamp, y, u: np.isnan(y) and u == 0.0)
+        cut = test_probe.status('plant', start, (ERROR, 'position sensor out of range'))
+        assert cut is not None, test_probe.history('plant')
+        clean, _ = test_probe.mark()
         emulator.sensor_fault(None)
-        assert controller.driving(), graph.log_tail('plant')
-        back = controller.status(len(controller.samples), lambda s: s.level == OK)
-        assert back is not None, describe(controller.statuses)
-    stamps, positions, efforts = controller.arrays(before - 1)
-    nan = int(np.argmax(np.isnan(positions)))
-    zero = first_index(efforts, nan, lambda e: e == 0.0)
-    assert nan > 0 and zero is not None
-    last_nan = len(positions) - 1 - int(np.argmax(np.isnan(positions[::-1])))
-    one = first_index(efforts, last_nan, driven)
-    print(f'sensor {fault}: NaN {ms(stamps[nan] - stamps[0]):.0f} ms after the last sample '
-          f'before, 0 V {zero - nan} samples after the first NaN; 1 V '
+        assert test_probe.driving(), graph.log_tail('plant')
+        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        assert back is not None, test_probe.history('plant')
+    stamps, positions, efforts = test_probe.arrays()
+    nan = first(positions, start, np.isnan)
+    zero = first(efforts, nan, lambda u: u == 0.0)
+    last_nan = first(positions, clean, np.isfinite) - 1
+    one = first(efforts, last_nan, driven)
+    print(f'sensor {fault}: NaN {ms(stamps[nan] - before_ns):.0f} ms after the last sample '
+          f'before, 0 V {ms(stamps[zero] - stamps[nan]):.0f} ms after the first NaN; 1 V '
           f'{ms(stamps[one] - stamps[last_nan]):.0f} ms after the last NaN; OK again')
-    assert zero - nan <= 5
-    assert np.all(efforts[zero:last_nan + 1] == 0.0)
-    assert good  # FIXME
+    assert np.all(np.isfinite(positions[:nan])) and np.all(np.isnan(positions[nan:last_nan + 1]))
+    assert stamps[zero] - stamps[nan] <= 20 * MS  # by the answer, before any board timeout
+    assert np.all(efforts[zero:one] == 0.0)
+    # 20 readings in range before the commands reach the wire again (then one period more)
+    assert stamps[one] - stamps[last_nan] >= 20 * MS
+    assert int(values_of(back)['sensor faults']) == 1
 
 
 def test_a_stalled_host_lets_the_board_time_out(tmp_path):
-    """SIGSTOP the plant for 0.5 s: the board's command timeout drives 0 V, then 1 V again."""
-    with board_and_plant(tmp_path, 65) as (emulator, graph, controller):
-        before = len(controller.samples)
+    """
+    The plant stopped (SIGSTOP) for 0.5 s: the board's command timeout drives 0 V; 1 V after.
+
+    The board holds the last command for 20 periods, then drives 0 V. The samples of the stall
+    reach the node after it (the pty keeps them); it publishes the newest of those it finds
+    waiting, so only a few of them are published: those stamped after the 20 periods show 0 V.
+    The board's own record (taken on the emulator's thread at each tick) gives the periods.
+    """
+    with board_and_plant(tmp_path, 65) as (emulator, graph, test_probe):
+        device, ticks = emulator.device, []
+
+        def record():  # on the emulator's thread, once each sample is sent
+            ticks.append((time.monotonic(), device.closed_duty[0], len(emulator.received)))
+            if len(ticks) < 1500:
+                emulator.at(emulator.ticks + 1, record)
+
+        assert test_probe.driving(100)  # 1 V: what the board will hold
+        emulator.at(emulator.ticks + 1, record)
+        test_probe.spin(0.03)
+        start, _ = test_probe.mark()
         plant = graph.processes['plant']
+        stopped = time.monotonic()
         os.kill(plant.pid, signal.SIGSTOP)
-        time.sleep(0.5)
+        test_probe.spin(0.5)  # what the plant published before it stopped comes in
+        stall, _ = test_probe.mark()  # the samples from here on were published after it
+        resumed = time.monotonic()
         os.kill(plant.pid, signal.SIGCONT)
-        assert controller.wait_samples(before + 10)
-        assert controller.driving(), graph.log_tail('plant')
-        said = controller.status(before, lambda s: s.level == ERROR and 'the line lost' in (
-            s.message) or s.level == WARN and 'the board timed out' in s.message)
-        assert said is not None, describe(controller.statuses)
-        back = controller.status(len(controller.samples), lambda s: s.level == OK)
-        assert back is not None, describe(controller.statuses)
-    stamps, _, efforts = controller.arrays(before - 1)
-    gap = int(np.argmax(np.diff(stamps)))
-    print('stall:', [(ms(s - stamps[0]), e) for s, e in zip(stamps[:gap + 40], efforts)])
-    print(f'stalled host: {said.message!r}')
+        assert test_probe.driving(), graph.log_tail('plant')
+        said = test_probe.status('plant', start, (WARN, 'the board timed out'),
+                                 (ERROR, 'the line lost'))
+        assert said is not None, test_probe.history('plant')
+        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        assert back is not None, test_probe.history('plant')
+    # The board's view: the longest run of ticks without a message from the host is the stall
+    times, duties, heard = (np.array(column) for column in zip(*ticks))
+    bounds = np.concatenate(([0], np.flatnonzero(np.diff(heard)) + 1, [heard.size]))
+    run = int(np.argmax(np.diff(bounds)))
+    taken, heard_again = bounds[run], bounds[run + 1]  # the ticks after each message
+    zero = first(duties, taken, lambda duty: duty == 0)
+    on = first(duties, heard_again, lambda duty: duty > 0)
+    timeout = emulator.config.timeout_periods
+    # The host's view: the samples published after the stall, from the last one before it
+    stamps, _, efforts = test_probe.arrays(stall - 1)
+    since = stamps - stamps[0]
+    inside = (since > 25 * MS) & (since <= (resumed - stopped) * 1e9)
+    print(f'stalled host: the board held the last command for {zero - taken - 2} more periods,'
+          f' 0 V in its sample {1e3 * (times[zero] - times[taken]):.0f} ms after that command; '
+          f'{np.count_nonzero(inside)} sample(s) published stamped inside the stall (from '
+          f'{ms(since[inside].min()) if inside.any() else 0:.0f} to '
+          f'{ms(since[inside].max()) if inside.any() else 0:.0f} ms), effort '
+          f'{sorted({float(u) for u in efforts[inside]})} V; 1 V '
+          f'{1e3 * (times[on] - resumed):.0f} ms after the resume; {said.message!r}; OK again')
+    assert taken > 0 and times[taken] < stopped + 0.05 and times[heard_again] > resumed
+    assert zero - taken == timeout + 2  # the ticks of the firmware's rule, each recorded
+    assert np.all(duties[taken:zero] > 0) and np.all(duties[zero:heard_again] == 0)
+    later = first(since, 1, lambda t: t > 25 * MS)  # the first published after the 20 periods
+    assert efforts[later] == 0.0
+    assert np.all(efforts[inside] == 0.0)
+
+
+def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
+    """
+    The reading frozen at its last value: the device cannot tell, the controller's guard can.
+
+    The whole loop in realtime (identifier, controller, the plant on the board) tracks 2 mm.
+    The guard (core/sample_guard.py) declares a sensor fault once the measurement has been
+    bit-identical for stuck_time (0.5 s) while the input moved by stuck_input (0.5 V): the
+    controller then commands its safe 0 V (effort 0 on the wire) and says so on /diagnostics;
+    once the reading moves again, the commands come back.
+
+    The guard needs the input to move while the reading is stuck, and two stuck sensors leave
+    it still (seen here; the test avoids them, the guard does not catch them):
+
+    - stuck at the reference itself, the loop at rest: the law holds its steady input (1.80 V
+      for 6 s, to 0.01 V), for ever. The reference is therefore 2.005 mm, half-way between
+      two readings of the 10 um sensor: a stuck reading is 5 um off it at least.
+    - stuck while the command is at or near its limit (the rise at 3 V before the wire reaches
+      the reference, or tracking at 2.5 V or more): the controller goes to 3 V and stays
+      there; the wire goes to its full stroke until the plant's safety layer cuts it at its
+      estimated temperature limit (4 to 6 s), and only that move trips the guard. The sensor
+      therefore sticks while the input is more than stuck_input away from 0 and 3 V.
+    """
+    with board_and_plant(tmp_path, 66, answer=False, nodes=('identifier', 'controller')) as (
+            emulator, graph, test_probe):
+        reference = test_probe.node.create_publisher(Float64, 'reference', 10)
+
+        def track(seconds, until):
+            """Publish the reference every 0.1 s (as ros2 topic pub) until ``until``."""
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                reference.publish(Float64(data=REFERENCE))
+                if test_probe.spin(0.1, until):
+                    return True
+            return False
+
+        def tracking():
+            """Return whether the last 0.5 s were at 2 mm, the input now 0.6 V off its limits."""
+            tail = test_probe.samples[-500:]
+            return len(tail) == 500 and all(abs(y - REFERENCE) < 0.05e-3 for _, y, _ in tail) and (
+                all(0.6 <= u <= 2.3 for _, _, u in tail[-20:]))  # (the highest is 2.996 V)
+
+        assert track(40.0, tracking), test_probe.history('controller')
+        start, before_ns = test_probe.mark()
+        emulator.sensor_fault('stuck')
+        fault = None
+        if track(15.0, lambda: test_probe.status('controller', start, (ERROR, 'sensor fault'),
+                                                 seconds=0.0)):
+            fault = test_probe.status('controller', start, (ERROR, 'sensor fault'))
+        assert fault is not None, test_probe.history('controller') + graph.log_tail('controller')
+        track(0.3, lambda: False)  # the safe command holds
+        clean, clean_ns = test_probe.mark()
+        emulator.sensor_fault(None)
+        assert track(15.0, lambda: test_probe.samples[-1][2] > 0.0), (
+            test_probe.history('controller'))
+        back = None
+        if track(15.0, lambda: test_probe.status('controller', clean, (OK,), seconds=0.0)):
+            back = test_probe.status('controller', clean, (OK,))
+        assert back is not None, test_probe.history('controller')
+    # The controller's guard, replayed on the same samples: where it declared the fault
+    guard, declared, reason = SampleGuard(for_rig('single_wire'), 1e-3), None, ''
+    previous = None
+    for index, (stamp, y, u) in enumerate(test_probe.samples):
+        if stamp == previous:
+            continue  # a repeated sample: the controller answers it again, judges it once
+        previous = stamp
+        if guard.check(y, u) == FAULT and declared is None and index >= start:
+            declared, reason = index, guard.reason
+    assert declared is not None, 'the guard, replayed on the samples, declares no fault'
+    stamps, positions, efforts = test_probe.arrays()
+    published = (declared - start) / ((stamps[declared] - stamps[start]) / MS)
+    zero = first(efforts, declared, lambda u: u == 0.0)  # the safe command on the wire
+    on = first(efforts, clean, lambda u: u > 0.0)
+    print(f'stuck sensor: tracking {REFERENCE * 1e3:g} mm at '
+          f'{np.mean(positions[start - 500:start]) * 1e3:.3f} mm, '
+          f'input {np.min(efforts[start - 500:start]):.2f}..'
+          f'{np.max(efforts[start - 500:start]):.2f} V; the guard declares the fault at the '
+          f'sample {ms(stamps[declared] - before_ns):.0f} ms after the last one before, 0 V on '
+          f'the wire {ms(stamps[zero] - stamps[declared]):.0f} ms after; {fault.message!r}; '
+          f'commands again {ms(stamps[on] - clean_ns):.0f} ms after it ended; OK again; the '
+          f'plant published {published:.0%} of the samples meanwhile')
+    assert fault.message.endswith(reason) and 'stuck' in reason  # the controller's decision
+    assert guard.stuck_faults == 1 and declared < clean
+    # 500 identical samples (stuck_time / dt), counted in those the plant published (about
+    # half of them, on this machine), or more until the input has moved by 0.5 V: about 1 s
+    # (up to 1.6 s seen); then the loop's latency, a few periods
+    assert stamps[zero] - before_ns <= 2.5e9 and stamps[zero] - stamps[declared] <= 50 * MS
+    assert np.all(efforts[zero:clean] == 0.0)
+    assert np.all(positions[start + 5:clean] == positions[clean - 1])  # (5: in flight)
+    values = values_of(back)
+    assert int(values['stuck sensor faults']) == 1 and int(values['sensor faults']) == 1

@@ -91,9 +91,29 @@ class LinkReader:
         """Why the device is not connected ('' while it is)."""
         self.reconnect_interval = reconnect_interval
         self._reconnected = False  # the next reading is the first of a new session
+        self._loss = ''  # why the device was lost
+        self._attempt = ''  # why the last attempt to open it again failed
         self._wake = wake
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+
+    def restart(self) -> None:
+        """
+        Greet the device again, then start the thread (realtime: the node's start).
+
+        The samples the board sent while the node was starting (since ``open``) wait in the
+        port's buffer: stamped from the first of them, every stamp would be late by that wait.
+        Opening again flushes them, and the clock anchors on a sample that has just come.
+        """
+        try:
+            with self.lock:
+                check_device(self.link.open(str(self.link.port), self.link.baud), self.channels,
+                             self.sample_rate)
+        except LinkError as error:
+            self.connected = False
+            self.lost_reason = self._loss = str(error)
+            self._say(True, f'{error}; reconnecting every {self.reconnect_interval:g} s')
+        self.start()
 
     def start(self) -> None:
         """Start the thread."""
@@ -128,7 +148,7 @@ class LinkReader:
                 reason = (link.last_loss if str(error).startswith('poll: the link is not open')
                           else str(error))
                 self.connected = False
-                self.lost_reason = reason
+                self.lost_reason = self._loss = reason
                 self._say(True, f"{reason}; 0 V (the device's own command timeout); "
                                 f'reconnecting every {self.reconnect_interval:g} s')
                 continue
@@ -152,13 +172,14 @@ class LinkReader:
             with self.lock:
                 self.link.close()
             text = str(error)
-            if text != self.lost_reason:  # say each new reason once, not every interval
-                self.lost_reason = text
+            if text != self._attempt:  # say each new reason once, not every interval
+                self._attempt = text
+                self.lost_reason = f'{self._loss} (reconnecting: {text})'
                 self._say(True, f'reconnecting: {text}')
             return
         self._reconnected = True
         self.connected = True
-        self.lost_reason = ''
+        self.lost_reason = self._loss = self._attempt = ''
         self._say(False, f'device back on {self.link.port}: firmware '
                          f'{".".join(map(str, identify.firmware))}, {identify.sample_rate_hz} Hz')
 
@@ -206,6 +227,7 @@ class SerialPlant:
         self.voltage = [math.nan] * self.channels
         self.current = [math.nan] * self.channels
         self._offset: int | None = None  # node k = link k + offset
+        self._shift_ns = 0  # realtime: added to the link's stamps, so that none goes back
         # Host faults
         self.sensor_fault = False
         self._in_range = 0
@@ -240,18 +262,26 @@ class SerialPlant:
             reasons.append(self.line_reason)
         return '; '.join(reasons)
 
-    def take(self, reading: Reading) -> None:
-        """Take the next sample (in the order they came): time, what was applied, faults."""
+    def take(self, reading: Reading) -> bool:
+        """
+        Take the next sample (in the order they came): time, what was applied, faults.
+
+        Return whether it was taken (False: a duplicate or a sample behind a newer one).
+        """
         if reading.reset or self._offset is None:
             self._offset = self.k + 1 - reading.k
+            # The link's clock is anchored again on this sample: its stamps must not go back
+            # behind those before (the old anchor may have been later, on a delayed sample).
+            self._shift_ns = (max(0, self.stamp_ns + self.dt_ns - reading.stamp_ns)
+                              if self.k >= 0 else 0)
         k = reading.k + self._offset
         periods = k - self.k if self.k >= 0 else 1
         if periods < 1:
-            return  # a duplicate or a late sample: the newer one was taken
+            return False  # a duplicate or a late sample: the newer one was taken
         self.k = k
         self.samples += 1
         self.sequence = reading.sequence
-        self.stamp_ns = (k * self.dt_ns if self.lockstep else reading.stamp_ns)
+        self.stamp_ns = (k * self.dt_ns if self.lockstep else reading.stamp_ns + self._shift_ns)
         identify = self.link.identify
         bits = identify.pwm_bits if identify is not None else 16
         supply = self.link.calibration.supply_voltage
@@ -268,6 +298,7 @@ class SerialPlant:
                 self.last_flag_k[flag] = k
         self._judge_sensor(Status.SENSOR_RANGE in status, reading.position)
         self._judge_line(k)
+        return True
 
     def _judge_sensor(self, out_of_range: bool, position: float) -> None:
         if out_of_range or not math.isfinite(position):

@@ -304,9 +304,12 @@ class ControllerNode(ParameterizedNode):
                 self.stats.stale_references += 1
         self._waiting = waiting
         self._waiting_gone = gone
-        log = self.get_logger().error if gone else self.get_logger().warning
-        log(f'lockstep paused at t = {stamp:.3f} s: waiting for the {waiting}; the sample '
-            'goes on with its own data only', throttle_duration_sec=1.0)
+        text = (f'lockstep paused at t = {stamp:.3f} s: waiting for the {waiting}; the sample '
+                'goes on with its own data only')
+        if gone:  # one call site per severity: rclpy refuses a change of it at one site
+            self.get_logger().error(text, throttle_duration_sec=1.0)
+        else:
+            self.get_logger().warning(text, throttle_duration_sec=1.0)
 
     # Diagnostics --------------------------------------------------------------------------
     def _report(self):

@@ -371,7 +371,10 @@ class PlantNode(ParameterizedNode):
             if not self._wait_for_start(executor):
                 return
             self._wait_recorder = window > 0 and self.count_publishers(RECORDER_PROGRESS) > 0
-        reader.start()
+        if self.lockstep:
+            reader.start()  # the emulator's lockstep waits: nothing old in the buffer
+        else:
+            reader.restart()
         sent = monotonic()
         said = False
         self._start_steady = sent
@@ -386,12 +389,12 @@ class PlantNode(ParameterizedNode):
                         self.get_logger().warning(f'serial: {text}')
                 readings = reader.readings
                 if readings:
-                    while readings:
-                        device.take(readings.popleft())
-                    self._serial_sample()
-                    pending = True
-                    sent = monotonic()
-                    said = False
+                    while readings and not self._done:  # each one, in order
+                        if device.take(readings.popleft()):
+                            self._serial_sample()
+                            pending = True  # the newest is answered below
+                            sent = monotonic()
+                            said = False
                 if self._done:
                     break
                 now = monotonic()
@@ -417,7 +420,7 @@ class PlantNode(ParameterizedNode):
             reader.stop()
 
     def _serial_sample(self) -> None:
-        """Publish the newest sample the device sent (after every one before it was taken)."""
+        """Publish the sample just taken (every sample the device sent is published)."""
         device = self.device
         assert device is not None
         if device.events:
