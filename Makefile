@@ -13,9 +13,11 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_I
 
 RIG ?= single_wire
 PROFILE ?= robust
+PROCESSES ?= composed
 
 demo: $(STAMP)
-	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.cli.demo --rig $(RIG) --profile $(PROFILE)
+	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.cli.demo --rig $(RIG) --profile $(PROFILE) \
+		--processes $(PROCESSES)
 
 test: $(STAMP)
 	$(ROS_ENV) $(BIN)/python -m pytest
@@ -34,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_blas.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --recorder
+	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py
 
 # The board's firmware (firmware/README.md): the .hex and its size; needs gcc-avr and avr-libc.
 firmware:

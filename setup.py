@@ -18,6 +18,7 @@ EXECUTABLES = {
     'antagonistic_split': 'sma_laguerre_control.nodes.antagonistic_split:main',
     'reference_generator': 'sma_laguerre_control.nodes.reference_generator:main',
     'recorder': 'sma_laguerre_control.nodes.recorder:main',
+    'composed': 'sma_laguerre_control.nodes.composed:main',
     'demo': 'sma_laguerre_control.cli.demo:main',
     'analyze': 'sma_laguerre_control.cli.analyze:main',
     'reindex': 'sma_laguerre_control.cli.reindex:main',

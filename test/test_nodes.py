@@ -184,6 +184,37 @@ def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path
     assert projected and projected[-1] > 0  # the projection worked, and it is reported
 
 
+def test_the_composed_graph_is_the_offline_loop_bit_for_bit(tmp_path):
+    """The five nodes in one process (``composed``, one executor) compute the same samples."""
+    from sma_laguerre_control.core.loop import LoopSettings
+    bag = tmp_path / 'bag'
+    with Graph(124, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
+        process = graph.start_composed({
+            'recorder': {'time_mode': 'lockstep', 'output': str(bag), 'use_sim_time': True},
+            'identifier': {'time_mode': 'lockstep'}, 'controller': {'time_mode': 'lockstep'},
+            'reference_generator': {'time_mode': 'lockstep', 'levels': [1e-3, 3e-3, 2e-3],
+                                    'step_duration': 1.0},
+            'plant': {'time_mode': 'lockstep', 'duration': 3.0, 'wait_for_subscribers': 4}})
+        assert process.wait(timeout=240.0) == 0, graph.log_tail('composed')
+    signals = analysis.read_bag(bag)
+    assert signals.time.size == 3001 and not signals.duplicates
+    offline = offline_steps(LoopSettings())
+    np.testing.assert_array_equal(signals.output[:3000], offline.output)
+    np.testing.assert_array_equal(signals.applied[1:], offline.command)
+    np.testing.assert_array_equal(signals.weights[:3000], offline.weights)
+    assert diagnostic_statuses(bag, 'recorder')  # every node's /diagnostics, recorded
+
+
+def test_composed_refuses_a_node_it_does_not_know():
+    env = isolated_environment(125)
+    result = subprocess.run([executable('composed'), 'plant', 'planner', '--ros-args'],
+                            env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip() == ('composed: unknown node(s) planner; the nodes are plant, '
+                                     'identifier, controller, antagonistic_split, '
+                                     'reference_generator, recorder')
+
+
 @contextmanager
 def busy(processes=6):
     """Keep the cores busy with CPU-bound processes (a build, a browser, another simulation)."""

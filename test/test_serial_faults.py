@@ -462,8 +462,9 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
     assert guard.stuck_faults == 1 and declared < clean
     # 500 identical samples (stuck_time / dt), counted in those the plant published (about
     # half of them, on this machine), or more until the input has moved by 0.5 V: about 1 s
-    # (up to 1.6 s seen); then the loop's latency, a few periods
-    assert stamps[zero] - before_ns <= 2.5e9 and stamps[zero] - stamps[declared] <= 50 * MS
+    # (up to 1.6 s seen); then the realtime loop's latency: a few periods, 81 ms seen once
+    # while another test run shared the two cores
+    assert stamps[zero] - before_ns <= 2.5e9 and stamps[zero] - stamps[declared] <= 200 * MS
     assert np.all(efforts[zero:clean] == 0.0)
     assert np.all(positions[start + 5:clean] == positions[clean - 1])  # (5: in flight)
     values = values_of(back)

@@ -1,10 +1,12 @@
 """
 The main job (``make demo``): the paper-style step protocol on a simulated rig, over ROS 2.
 
-Starts the nodes as separate processes on an isolated ROS domain with localhost-only
-discovery (recorder, identifier, controller, [antagonistic_split,] reference_generator,
-plant), runs the protocol in lockstep, records a bag under runs/, stops everything with
-SIGINT, then reads the bag back and prints the tracking per step.
+Starts the nodes on an isolated ROS domain with localhost-only discovery (recorder,
+identifier, controller, [antagonistic_split,] reference_generator, plant), runs the protocol
+in lockstep, records a bag under runs/, stops everything with SIGINT, then reads the bag back
+and prints the tracking per step. ``--processes composed`` (the default) runs the nodes in one
+process on one executor (``composed``: about three times faster, the same samples bit for
+bit); ``separate`` runs each as a process of its own, as ``ros2 run`` does.
 
 ``--profile`` robust (the default) or paper (the article's settings: config/paper.yaml after
 the rig's file). ``--rig`` a shipped rig (single_wire, antagonistic) or any rig file: its kind
@@ -42,6 +44,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--duration', type=cli.positive, default=None, metavar='S',
                         help='simulated seconds (default: the whole protocol)')
     parser.add_argument('--runs', type=Path, default=Path('runs'), help='output folder')
+    parser.add_argument('--processes', choices=('composed', 'separate'), default='composed',
+                        help='the nodes in one process (composed) or one each (default: '
+                             '%(default)s)')
     parser.add_argument('--domain-id', type=int, default=None,
                         help='ROS domain, 0-232 (default: $ROS_DOMAIN_ID or 42)')
     args = parser.parse_args(argv)
@@ -95,6 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     listeners = 4  # joint_states subscribers: recorder, identifier, controller, reference
     start = time.monotonic()
     with Graph(args.domain_id, files, log_dir=run / 'logs') as graph:
+        nodes = {}
         for name in RIG_NODES[rig.kind]:
             params = dict(shared)
             if name == 'recorder':
@@ -102,7 +108,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             elif name == 'plant':
                 params.update(rig=str(rig.path), duration=float(duration),
                               wait_for_subscribers=listeners, start_delay=0.5)
-            graph.start(name, params)
+            nodes[name] = params
+        if args.processes == 'composed':
+            graph.start_composed(nodes, label='plant')  # one process: it ends with the plant
+        else:
+            for name, params in nodes.items():
+                graph.start(name, params)
         last = start
         while graph.processes['plant'].poll() is None:
             time.sleep(0.5)

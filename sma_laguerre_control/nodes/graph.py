@@ -152,6 +152,30 @@ class Graph:
         self.processes[label] = process
         return process
 
+    def start_composed(self, nodes: Mapping[str, Mapping[str, Any] | None],
+                       label: str = 'composed') -> subprocess.Popen:
+        """
+        Start several nodes in one process (``nodes.composed``): {name: overrides or None}.
+
+        Each node's overrides go into a parameter file of their own for it by name, as with
+        ``start``; the process is ``self.processes[label]``.
+        """
+        command = [executable('composed'), *nodes, '--ros-args']
+        for path in self.params_files:
+            command += ['--params-file', path]
+        for name, params in nodes.items():
+            if params:
+                command += ['--params-file', str(self._overrides(name, name, params))]
+        if self.log_dir:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            out: Any = open(self.log_dir / f'{label}.log', 'wb')  # noqa: SIM115 (kept open)
+            self._logs.append(out)
+        else:
+            out = subprocess.DEVNULL
+        process = subprocess.Popen(command, env=self.env, stdout=out, stderr=subprocess.STDOUT)
+        self.processes[label] = process
+        return process
+
     def wait(self, label: str, timeout: float) -> int:
         """Wait for one process to exit; return its exit code."""
         return self.processes[label].wait(timeout=timeout)

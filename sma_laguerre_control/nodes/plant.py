@@ -72,6 +72,7 @@ from time import monotonic
 from typing import Any, NamedTuple
 
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
@@ -352,8 +353,8 @@ class PlantNode(ParameterizedNode):
             raise ConfigurationError(f'serial: {error}') from None
         self.link = link
         self.device = SerialPlant(link, self.safety, self.dt, self.lockstep)
-        self._wake = self.create_guard_condition(lambda: None)
-        self.reader = LinkReader(link, self.rig.channels, v['sample_rate'], self._wake.trigger,
+        self._executor: Callable[[], None] | None = None  # how the link's thread wakes it
+        self.reader = LinkReader(link, self.rig.channels, v['sample_rate'], self._wake,
                                  v['reconnect_interval'])
         self.get_logger().info(
             f'serial: {v["serial_port"]}: firmware {".".join(map(str, identify.firmware))}, '
@@ -362,10 +363,20 @@ class PlantNode(ParameterizedNode):
             f'{identify.max_duty / 65535:.0%}, command timeout '
             f'{identify.command_timeout_periods} periods')
 
+    def _wake(self) -> None:
+        """Wake the executor from the link's thread: samples or an event wait (thread-safe)."""
+        waker = self._executor
+        if waker is not None:
+            waker()
+
     def _run_serial(self, executor: SingleThreadedExecutor) -> None:
         """Publish each sample as it comes, answer the newest: until stopped or the duration."""
         assert self.reader is not None and self.device is not None
         reader, device = self.reader, self.device
+        if isinstance(executor, SingleThreadedExecutor):  # its wake() only rebuilds its wait
+            self._executor = self.create_guard_condition(lambda: None).trigger
+        else:  # the EventsExecutor takes no guard condition; its wake() ends a spin_once
+            self._executor = executor.wake
         window = self.values['recorder_window']
         if self.lockstep:
             if not self._wait_for_start(executor):
@@ -606,9 +617,15 @@ class PlantNode(ParameterizedNode):
         if self._duration and self.samples * self.dt >= self._duration:
             self._done = True
 
-    def run(self) -> None:
-        """Spin (realtime) or step in lockstep until shutdown or the duration is reached."""
-        with executor_for(self) as executor:
+    def run(self, others: Sequence[Node] = ()) -> None:
+        """
+        Spin (realtime) or step in lockstep until shutdown or the duration is reached.
+
+        ``others``: nodes of this process spun by the same executor (``nodes.composed``). The
+        serial backend's link thread wakes a SingleThreadedExecutor through a guard condition,
+        which the EventsExecutor does not take.
+        """
+        with executor_for(self, others, events=not self.serial) as executor:
             self._run(executor)
 
     def _run(self, executor: SingleThreadedExecutor) -> None:

@@ -52,20 +52,51 @@ def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
     return True
 
 
+EXECUTORS = ('events', 'single')
+"""``SMA_EXECUTOR``: rclpy's EventsExecutor (the default) or its SingleThreadedExecutor."""
+
+
+def events_executor() -> bool:
+    """
+    Return whether the nodes spin on rclpy's EventsExecutor (``SMA_EXECUTOR``, default events).
+
+    *Decision* (issue 12): the EventsExecutor (rclpy.experimental, C++) takes a third of the
+    SingleThreadedExecutor's CPU per message; the lockstep graph runs twice as fast on it, to
+    the same samples bit for bit (test_nodes). ``SMA_EXECUTOR=single`` goes back to the
+    SingleThreadedExecutor, should the experimental one misbehave somewhere.
+    """
+    choice = os.environ.get('SMA_EXECUTOR', 'events')
+    if choice not in EXECUTORS:
+        raise ConfigurationError(f'SMA_EXECUTOR must be one of {", ".join(EXECUTORS)}, got '
+                                 f'{choice!r}')
+    return choice == 'events'
+
+
 @contextmanager
-def executor_for(node: Node) -> Iterator[SingleThreadedExecutor]:
-    """Yield a single-threaded executor spinning ``node``; shut it down on the way out."""
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+def executor_for(node: Node, others: Sequence[Node] = (),
+                 events: bool = True) -> Iterator[Any]:
+    """
+    Yield one executor spinning ``node`` and ``others``; shut it down on the way out.
+
+    The EventsExecutor unless ``events`` is False (a node that needs a guard condition, which
+    the EventsExecutor does not take) or ``SMA_EXECUTOR=single``.
+    """
+    if events and events_executor():
+        from rclpy.experimental import EventsExecutor
+        executor: Any = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
+    for each in (node, *others):
+        executor.add_node(each)
     try:
         yield executor
     finally:
         executor.shutdown(timeout_sec=1.0)
 
 
-def spin(node: Node) -> None:
+def spin(nodes: Sequence[Node]) -> None:
     """Spin until a stop is requested, with a loop that SIGINT and SIGTERM can end."""
-    with executor_for(node) as executor:
+    with executor_for(nodes[0], nodes[1:]) as executor:
         while spin_once(executor, 0.1):
             pass
 
@@ -75,8 +106,21 @@ TEARDOWN_LIMIT = 5.0
 
 
 def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
+    """Run a node until SIGINT or SIGTERM; return the process exit code (``main_for_all``)."""
+    argv = sys.argv[1:] if args is None else list(args)
+    if argv and argv[0] in ('-h', '--help'):
+        description = sys.modules[node_class.__module__].__doc__ or ''
+        print(usage(description, getattr(node_class, 'PARAMS', ())))
+        return 0
+    return main_for_all((node_class,), args)
+
+
+def main_for_all(node_classes: Sequence[type[Node]], args: Sequence[str] | None = None) -> int:
     """
-    Run a node until SIGINT or SIGTERM; return the process exit code.
+    Run nodes in this process on one executor until SIGINT or SIGTERM; return the exit code.
+
+    The node that has a ``run`` method (the plant) drives the executor, which spins the others
+    too (manual composition: ``nodes.composed``); without one, the executor spins them all.
 
     The signals only set a flag that the node's loop polls (every 0.1 s at most); the loop then
     returns, the node is destroyed (the recorder closes its bag) and ROS is shut down, all on
@@ -90,11 +134,6 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     node had done its work and the recorder had closed its bag. Then the process says so on
     stderr, writes every thread's stack, and exits with its code anyway.
     """
-    argv = sys.argv[1:] if args is None else list(args)
-    if argv and argv[0] in ('-h', '--help'):
-        description = sys.modules[node_class.__module__].__doc__ or ''
-        print(usage(description, getattr(node_class, 'PARAMS', ())))
-        return 0
     faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)
     signal.signal(signal.SIGINT, _request_stop)
@@ -102,28 +141,31 @@ def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
     # rclpy takes a list only (a tuple raises TypeError); the callers pass a list or None.
     rclpy.init(args=cast('list[str] | None', args),
                signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    code = 1  # until the node has run and stopped as it should (an exception keeps it)
+    nodes: list[Node] = []
+    code = 1  # until the nodes have run and stopped as they should (an exception keeps it)
+    making = node_classes[0]
     try:
-        node = node_class()  # type: ignore[call-arg]  # the node classes take no argument
-        runner = getattr(node, 'run', None)
-        if runner is not None:
-            runner()
+        for making in node_classes:
+            nodes.append(making())  # type: ignore[call-arg]  # the node classes take no argument
+        runners = [node for node in nodes if hasattr(node, 'run')]
+        if runners:
+            others = [node for node in nodes if node is not runners[0]]
+            runners[0].run(others)  # type: ignore[attr-defined]
         else:
-            spin(node)
+            spin(nodes)
         code = 0
     except ExternalShutdownException:
         code = 0
     except ConfigurationError as error:
-        print(f'{node_class.__name__}: {error}', file=sys.stderr)
+        print(f'{making.__name__}: {error}', file=sys.stderr)
         code = 2
     finally:
-        _teardown(node, code)
+        _teardown(nodes, code)
     return code
 
 
-def _teardown(node: Node | None, code: int) -> None:
-    """Destroy the node and shut ROS down; exit with ``code`` if that hangs."""
+def _teardown(nodes: Sequence[Node], code: int) -> None:
+    """Destroy the nodes (the last made first) and shut ROS down; exit with ``code`` on a hang."""
     def give_up() -> None:
         print(f'teardown still running after {TEARDOWN_LIMIT:g} s (rclpy/middleware); '
               f'exiting with code {code}', file=sys.stderr, flush=True)
@@ -134,7 +176,7 @@ def _teardown(node: Node | None, code: int) -> None:
     watchdog.daemon = True
     watchdog.start()
     try:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     finally:

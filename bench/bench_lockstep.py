@@ -1,0 +1,76 @@
+"""
+Lockstep speed of the graph: ms of wall time per simulated sample, per graph (issue 12).
+
+Rig A and rig B, with and without the recorder, each as separate processes (``ros2 run``'s
+way) and composed in one process (``nodes.composed``); ``--duration`` simulated seconds each
+(default 20). The time counts from the plant's start to its exit, less its 0.5 s start delay:
+discovery and the nodes' start are in it, so a longer run comes out a little cheaper per
+sample. ``SMA_EXECUTOR=single`` measures the SingleThreadedExecutor instead.
+"""
+
+import argparse
+import os
+from pathlib import Path
+import sys
+import tempfile
+import time
+
+from sma_laguerre_control.nodes.graph import Graph, RIG_NODES
+
+START_DELAY = 0.5
+
+
+def run(rig, recorder, composed, duration, domain):
+    """Return the wall time of one lockstep run, s (less the start delay)."""
+    folder = Path(tempfile.mkdtemp(prefix='bench_lockstep_'))
+    names = [n for n in RIG_NODES[rig] if recorder or n != 'recorder']
+    listeners = len([n for n in names if n in ('recorder', 'identifier', 'controller',
+                                               'reference_generator')])
+    nodes = {}
+    for name in names:
+        params = {'time_mode': 'lockstep'}
+        if name == 'recorder':
+            params.update(output=str(folder / 'bag'), use_sim_time=True)
+        elif name == 'plant':
+            params.update(duration=duration, wait_for_subscribers=listeners,
+                          start_delay=START_DELAY)
+        nodes[name] = params
+    with Graph(domain, Graph.config(rig), log_dir=folder / 'logs') as graph:
+        if composed:
+            start = time.monotonic()
+            process = graph.start_composed(nodes, label='plant')
+        else:
+            for name, params in nodes.items():
+                if name != 'plant':
+                    graph.start(name, params)
+            start = time.monotonic()
+            process = graph.start('plant', nodes['plant'])
+        code = process.wait(timeout=3600)
+        wall = time.monotonic() - start - START_DELAY
+        codes = graph.stop()
+    if code != 0 or any(codes.values()):
+        sys.exit(f'{rig}: a node failed ({codes}); logs in {folder / "logs"}')
+    return wall
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument('--duration', type=float, default=20.0)
+    args = parser.parse_args()
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    executor = os.environ.get('SMA_EXECUTOR', 'events')
+    print(f'lockstep, {args.duration:g} s simulated per graph, {executor} executor')
+    domain = 90
+    for rig in ('single_wire', 'antagonistic'):
+        for recorder in (False, True):
+            for composed in (False, True):
+                wall = run(rig, recorder, composed, args.duration, domain)
+                domain += 1
+                samples = args.duration * 1000 + 1
+                print(f'  {rig:12s} {"with" if recorder else "without"} recorder, '
+                      f'{"composed " if composed else "separate "}: {1e3 * wall / samples:.3f} ms '
+                      f'per sample ({args.duration / wall:.1f} x real time)', flush=True)
+
+
+if __name__ == '__main__':
+    main()
