@@ -20,6 +20,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-serial</exec_depend>
+  <!-- rosbags (reading and writing bags without rosbag2) has no rosdep key: setup.py's
+       install_requires brings it with pip (requirements.txt pins it). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -55,7 +55,12 @@ setup(
         ('lib/' + PACKAGE, [os.path.join('scripts', name) for name in EXECUTABLES]),
         *tree('sim'),
     ],
-    install_requires=['setuptools', 'numpy', 'pyserial'],
+    # What the package needs at run time (pinned in requirements.txt, the one place): numpy
+    # (the core), PyYAML (scenario and parameter files), rosbags (bags without rosbag2),
+    # matplotlib (the figures of sweep, characterize, analyze --plots), pyserial (the serial
+    # backend and the emulator). rclpy and the messages come from ROS (or the ros-jazzy-*
+    # wheels of requirements.txt): the offline tools need neither.
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags', 'matplotlib', 'pyserial'],
     python_requires='>=3.10',
     zip_safe=True,
     maintainer='sma_laguerre_control maintainers',
