@@ -107,8 +107,10 @@ def test_analyze_prints_writes_json_and_plots(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'missing: /voltage_command, /laguerre_weights' in out and 'means: MO' in out
     report = json.loads((tmp_path / 'c.json').read_text())
-    assert set(report) == {'steps', 'mean', 'chatter', 'missing', 'duplicates',
+    assert set(report) == {'steps', 'mean', 'chatter', 'whole_run', 'missing', 'duplicates',
                            'refused_references'}
+    assert set(report['whole_run']) == {'rms_error_m', 'peak_error_m', 'iae_m_s',
+                                        'saturated_share'}
     assert set(report['mean']) == {'MO', 'MST', 'MSSE', 'MOS'}
     assert set(report['steps'][0]) == {'start_s', 'reference', 'overshoot_pct',
                                        'settling_time_s', 'steady_state_error_pct',
@@ -326,3 +328,75 @@ def test_bad_arguments_and_unwritable_outputs_give_one_line(tmp_path, capsys):
             ([bag, '--json', str(tmp_path / 'none' / 'c.json')], 'No such file or directory')):
         assert analyze.main(argv) == 2, argv
         assert message in one_line_error(capsys), argv
+
+
+def epoch_run(shift):
+    """Return the known run's bag items with every stamp and receive time shifted by ns."""
+    Float64 = TYPESTORE.types['std_msgs/msg/Float64']
+    Array = TYPESTORE.types['std_msgs/msg/Float64MultiArray']
+    layout = TYPESTORE.types['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=1)
+    t, reference, y = signals()
+    items = [('/reference', 'std_msgs/msg/Float64', shift, Float64(data=float(reference[0])))]
+    for k in range(t.size):
+        ns = int(round(t[k] * 1e9)) + shift
+        if k and reference[k] != reference[k - 1]:
+            items.append(('/reference', 'std_msgs/msg/Float64', ns,
+                          Float64(data=float(reference[k]))))
+        items.append(('/joint_states', 'sensor_msgs/msg/JointState', ns,
+                      joint_state(ns, y[k])))
+        if k % 2 == 0:  # weights for every other sample, a command after every sample
+            items.append(('/laguerre_weights', 'std_msgs/msg/Float64MultiArray', ns + 10,
+                          Array(layout=layout, data=np.array([ns * 1e-9, k, -k]))))
+        items.append(('/voltage_command', 'std_msgs/msg/Float64', ns + 20,
+                      Float64(data=float(k % 4))))
+    return items
+
+
+def test_a_realtime_bag_is_analysed_in_time_from_its_first_sample(tmp_path, capsys):
+    """Stamps of wall-clock time (2026): the same steps, starts and figures as from 0 s."""
+    results = {}
+    for name, shift in (('zero', 0), ('epoch', 1_797_227_633_440_000_000)):
+        write_bag(tmp_path / name, epoch_run(shift))
+        out = tmp_path / f'{name}.json'
+        assert analyze.main([str(tmp_path / name), '--json', str(out)]) == 0
+        results[name] = json.loads(out.read_text())
+    printed = capsys.readouterr().out
+    assert '1797227633' not in printed.split('step  start s')[-1]  # no epoch in the table
+    # equal to float seconds' resolution at 1.8e9 s (0.2 us), far below a sample period
+    for ours, theirs in zip(results['epoch']['steps'], results['zero']['steps']):
+        assert ours == pytest.approx(theirs, abs=1e-6)
+    assert [s['start_s'] for s in results['epoch']['steps']] == pytest.approx([0.0, 4.0])
+    assert results['zero']['whole_run'] == pytest.approx(results['epoch']['whole_run'])
+
+
+def test_csv_holds_the_signals_aligned_per_sample(tmp_path):
+    write_bag(tmp_path / 'bag', epoch_run(1_000_000_000_000))
+    csv_path = tmp_path / 'signals.csv'
+    assert analyze.main([str(tmp_path / 'bag'), '--csv', str(csv_path)]) == 0
+    import csv
+    rows = list(csv.reader(csv_path.open()))
+    assert rows[0] == ['time', 'stamp', 'reference', 'output', 'applied', 'command', 'c_0',
+                       'c_1']
+    t, reference, y = signals()
+    assert len(rows) == 1 + t.size
+    first, second, late = rows[1], rows[2], rows[1 + 4001]
+    assert float(first[0]) == 0.0 and float(first[1]) == pytest.approx(1000.0)
+    assert float(late[0]) == pytest.approx(4.001) and float(late[2]) == 1e-3
+    assert float(late[3]) == y[4001] and float(late[4]) == 1.0
+    assert first[5] == ''  # no command received before the first sample's stamp
+    assert float(second[5]) == 0.0 and float(late[5]) == float(4000 % 4)  # the one before
+    assert (float(first[6]), float(first[7])) == (0.0, -0.0)
+    assert second[6] == second[7] == ''  # no weights for an odd sample
+    assert float(rows[1 + 4000][6]) == 4000.0
+
+
+def test_whole_run_figures_of_a_known_run():
+    whole = analysis.whole_run(np.array([0.0, 1.0, 2.0, 3.0]), np.ones(4),
+                               np.array([0.0, 1.0, 1.0, 3.0]), np.array([0.0, 1.5, 3.0, 3.0]),
+                               0.0, 3.0)
+    assert whole.rms_error_m == pytest.approx(math.sqrt(1.25))
+    assert whole.peak_error_m == 2.0
+    assert whole.iae_m_s == pytest.approx(0.5 + 0.0 + 1.0)  # trapezoids
+    assert whole.saturated_share == 0.75
+    with pytest.raises(ValueError, match='equal length'):
+        analysis.whole_run(np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(3), 0.0, 3.0)

@@ -261,3 +261,46 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
                for k in ('reference', 'command', 'weights') if not series[k]]
     return BagSignals(time, output, applied, ref, cmd_t, cmd, w_t, w, counts, missing,
                       duplicates, refused, unreadable)
+
+
+def write_csv(signals: BagSignals, path: str | Path) -> Path:
+    """
+    Write the bag's signals aligned per sample as CSV; return the path.
+
+    Columns: ``time`` (s from the first sample), ``stamp`` (the sample's header stamp, s),
+    ``reference`` (m, in force at the sample; empty without one), ``output`` (m), ``applied``
+    (V, over the period before the sample), ``command`` (V, the last one received at or before
+    the sample's stamp; empty before the first), and ``c_0`` .. ``c_(N-1)`` (the weights
+    identified from that sample; empty where none was).
+    """
+    import csv
+    out = Path(path)
+    time = signals.time
+    n = time.size
+    columns: list[tuple[str, np.ndarray]] = [
+        ('time', time - time[0] if n else time), ('stamp', time),
+        ('reference', signals.reference if signals.reference is not None
+         else np.full(n, np.nan)),
+        ('output', signals.output), ('applied', signals.applied)]
+    command = np.full(n, np.nan)
+    if signals.command is not None and signals.command_time is not None and n:
+        index = np.searchsorted(signals.command_time, time, side='right') - 1
+        command[index >= 0] = signals.command[index[index >= 0]]
+    columns.append(('command', command))
+    if signals.weights is not None and signals.weights_time is not None:
+        stamps = np.round(signals.weights_time * 1e9).astype(np.int64)
+        wanted = np.round(time * 1e9).astype(np.int64)
+        index = np.searchsorted(stamps, wanted)
+        inside = index < stamps.size
+        found = np.zeros(n, dtype=bool)
+        found[inside] = stamps[index[inside]] == wanted[inside]
+        for i in range(signals.weights.shape[1]):
+            column = np.full(n, np.nan)
+            column[found] = signals.weights[index[found], i]
+            columns.append((f'c_{i}', column))
+    with out.open('w', newline='') as handle:
+        writer = csv.writer(handle)
+        writer.writerow([name for name, _ in columns])
+        for row in zip(*(values for _, values in columns)):
+            writer.writerow(['' if not np.isfinite(v) else repr(float(v)) for v in row])
+    return out

@@ -171,6 +171,47 @@ def chatter(time: np.ndarray, reference: np.ndarray, command: np.ndarray, u_min:
                    at_limit_share=float(np.mean(side != 0)))
 
 
+@dataclass(frozen=True)
+class WholeRun:
+    """Figures of a whole run that controllers are compared by (not the paper's; beside)."""
+
+    rms_error_m: float
+    """Root mean square of reference - output over every sample, m."""
+    peak_error_m: float
+    """Largest |reference - output|, m."""
+    iae_m_s: float
+    """Integral of |reference - output| over the run (trapezoids on the sample times), m s."""
+    saturated_share: float
+    """Share of the samples whose applied input is at either limit."""
+
+    def as_dict(self) -> dict:
+        """Return the JSON form."""
+        return asdict(self)
+
+
+def whole_run(time: np.ndarray, reference: np.ndarray, output: np.ndarray,
+              applied: np.ndarray, u_min: float, u_max: float,
+              tolerance: float = 1e-9) -> WholeRun:
+    """Return the whole-run figures; samples whose output is not finite are left out."""
+    time = np.asarray(time, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    output = np.asarray(output, dtype=float)
+    applied = np.asarray(applied, dtype=float)
+    if not time.shape == reference.shape == output.shape == applied.shape or time.size < 2:
+        raise ValueError('time, reference, output and applied must be of equal length (2 or '
+                         'more)')
+    good = np.isfinite(output) & np.isfinite(reference)
+    if not good.any():
+        raise ValueError('no sample with a finite output and reference')
+    error = np.abs(reference[good] - output[good])
+    t = time[good]
+    iae = float(np.sum(0.5 * (error[1:] + error[:-1]) * np.diff(t))) if t.size > 1 else 0.0
+    at_limit = (applied <= u_min + tolerance) | (applied >= u_max - tolerance)
+    return WholeRun(rms_error_m=float(np.sqrt(np.mean(error ** 2))),
+                    peak_error_m=float(np.max(error)), iae_m_s=iae,
+                    saturated_share=float(np.mean(at_limit)))
+
+
 def means(rows: list[Step]) -> Means:
     """Return MO, MST (over settled steps), MSSE and MOS."""
     settled = [r.settling_time_s for r in rows if r.settling_time_s is not None]

@@ -82,6 +82,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                              '-3 3 when the command goes negative)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write the criteria as JSON')
     parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
+    parser.add_argument('--csv', type=Path, metavar='FILE',
+                        help='write the signals aligned per sample (time from the first '
+                             'sample, stamp, reference, output, applied, command, weights)')
     args = parser.parse_args(argv)
     for name in ('reference_range', 'limits'):
         pair = getattr(args, name)
@@ -131,7 +134,8 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
     import matplotlib.pyplot as plt
     folder.mkdir(parents=True, exist_ok=True)
     stride = max(signals.time.size // 20000, 1)
-    t = signals.time[::stride]
+    t0 = signals.time[0]  # every time axis from the run's first sample
+    t = signals.time[::stride] - t0
     written = []
 
     def save(name, figure):
@@ -159,7 +163,7 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
     if signals.command is not None:
         cs = max(signals.command.size // 20000, 1)
         command_time = cast(np.ndarray, signals.command_time)  # there with the command
-        axis.plot(command_time[::cs], signals.command[::cs], lw=0.4)
+        axis.plot(command_time[::cs] - t0, signals.command[::cs], lw=0.4)
     else:
         axis.plot(t, signals.applied[::stride], lw=0.4)
     axis.set(xlabel='time (s)', ylabel='voltage (V)', title='control signal')
@@ -169,7 +173,7 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
         figure, axis = plt.subplots(figsize=(10, 3.5))
         ws = max(signals.weights.shape[0] // 20000, 1)
         for i in range(signals.weights.shape[1]):
-            axis.plot(cast(np.ndarray, signals.weights_time)[::ws], signals.weights[::ws, i],
+            axis.plot(cast(np.ndarray, signals.weights_time)[::ws] - t0, signals.weights[::ws, i],
                       lw=0.7, label=f'c{i}')
         axis.set(xlabel='time (s)', ylabel='weight', title='identified Laguerre weights')
         axis.legend(ncol=5)
@@ -249,18 +253,24 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
     result: dict[str, Any] | None = None
     if problem is None:
         reference = cast(np.ndarray, signals.reference)  # no problem: there is a reference
-        rows = analysis.steps(signals.time, reference, signals.output, args.band,
-                              args.smoothing)
+        time = signals.time - signals.time[0]  # s from the run's first sample (a realtime
+        # bag's stamps are wall-clock time)
+        rows = analysis.steps(time, reference, signals.output, args.band, args.smoothing)
         print(analysis.table(rows))
         low, high = args.limits or ((-3.0, 3.0) if np.nanmin(signals.applied) < 0.0
                                     else (0.0, 3.0))
-        chatter = analysis.chatter(signals.time, reference, signals.applied, low, high)
+        chatter = analysis.chatter(time, reference, signals.applied, low, high)
         print(f'chatter: {chatter.switches_per_second:.1f} switches between {low:g} and '
               f'{high:g} V per second, command std {chatter.command_std:.3f} V in the second '
               f'halves of the steps, {100 * chatter.at_limit_share:.1f} % of the samples at a '
               'limit')
+        whole = analysis.whole_run(time, reference, signals.output, signals.applied, low, high)
+        print(f'whole run: RMS error {1e3 * whole.rms_error_m:.4f} mm, peak '
+              f'{1e3 * whole.peak_error_m:.4f} mm, IAE {1e3 * whole.iae_m_s:.4f} mm s, '
+              f'{100 * whole.saturated_share:.1f} % of the samples saturated')
         result = {'steps': [r.as_dict() for r in rows],
-                  'mean': analysis.means(rows).as_dict(), 'chatter': chatter.as_dict()}
+                  'mean': analysis.means(rows).as_dict(), 'chatter': chatter.as_dict(),
+                  'whole_run': whole.as_dict()}
     if args.json:
         payload = result or {'steps': [], 'mean': None}
         payload['missing'] = signals.missing
@@ -271,6 +281,11 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
     if args.plots:
         for path in plot(signals, error, args.plots):
             print(f'wrote {path}')
+    if args.csv:
+        try:
+            print(f'wrote {analysis.write_csv(signals, args.csv)}')
+        except OSError as reason:
+            return cli.fail('analyze', f'--csv {args.csv}: {cli.os_error(reason)}')
     if problem is not None:
         return cli.fail('analyze', problem)
     return 0
