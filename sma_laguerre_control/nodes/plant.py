@@ -281,7 +281,7 @@ class PlantNode(ParameterizedNode):
             self._open_device()
         self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
         self.create_service(SetBool, '~/arm', self._on_arm)
-        Diagnostics(self, self._report)
+        self._diagnostics = Diagnostics(self, self._report)
         if not self.lockstep and not self.serial:
             self._timer = self.create_timer(self.dt, self._tick)
         where = (f'the board on {v["serial_port"]}' if self.serial else 'simulated')
@@ -627,6 +627,10 @@ class PlantNode(ParameterizedNode):
         """
         with executor_for(self, others, events=not self.serial) as executor:
             self._run(executor)
+            # The final state on /diagnostics (a trip in the last second of a run would
+            # otherwise never be said: the timer publishes once a second of wall time)
+            self._diagnostics.publish()
+            spin_once(executor, 0.1)
 
     def _run(self, executor: SingleThreadedExecutor) -> None:
         if self.serial:
