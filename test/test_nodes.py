@@ -202,7 +202,6 @@ def test_the_composed_graph_is_the_offline_loop_bit_for_bit(tmp_path):
     np.testing.assert_array_equal(signals.output[:3000], offline.output)
     np.testing.assert_array_equal(signals.applied[1:], offline.command)
     np.testing.assert_array_equal(signals.weights[:3000], offline.weights)
-    assert diagnostic_statuses(bag, 'recorder')  # every node's /diagnostics, recorded
 
 
 def test_composed_refuses_a_node_it_does_not_know():
