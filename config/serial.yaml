@@ -4,6 +4,11 @@
 # The calibration below is the emulator's and the shipped firmware's defaults (10-bit ADC,
 # 10 um per count from -1 mm, 5 V and 1 A full scale, a 4 V supply): measure a real board's
 # (README, "A real wire") and write them here.
+/**:
+  ros__parameters:
+    # sample guard: bit-identical measurements for this long while the input moves are a stuck
+    # sensor (0: off) (s; 0 .. 3600; read-only)
+    stuck_time: 2.0             # the shipped board's 10-bit reading of a wire at rest is bit-identical for the 1.5 s that 3 V takes to move it
 plant:
   ros__parameters:
     # simulation (the simulated rig) or serial (a board on serial_port, docs/protocol.md)

@@ -14,6 +14,7 @@ times measured are printed (``pytest -s``).
 """
 
 from contextlib import contextmanager, ExitStack
+from dataclasses import replace
 import os
 import signal
 import sys
@@ -189,8 +190,8 @@ def board_and_plant(tmp_path, domain, answer=True, nodes=()):
         node, spin = stack.enter_context(probe(domain))
         test_probe = Probe(node, spin, answer)
         test_probe.stack, test_probe.link = stack, link
-        for name in nodes:
-            graph.start(name)
+        for name in nodes:  # the guard's stuck_time of config/serial.yaml (README, faults)
+            graph.start(name, {'stuck_time': 2.0})
         graph.start('plant', {**serial_params(emulator), 'serial_port': str(link),
                               'time_mode': 'realtime'})
         if answer:
@@ -437,7 +438,8 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
             back = test_probe.status('controller', clean, (OK,))
         assert back is not None, test_probe.history('controller')
     # The controller's guard, replayed on the same samples: where it declared the fault
-    guard, declared, reason = SampleGuard(for_rig('single_wire'), 1e-3), None, ''
+    guard, declared, reason = SampleGuard(replace(for_rig('single_wire'), stuck_time=2.0),
+                                          1e-3), None, ''
     previous = None
     for index, (stamp, y, u) in enumerate(test_probe.samples):
         if stamp == previous:
@@ -464,7 +466,7 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
     # half of them, on this machine), or more until the input has moved by 0.5 V: about 1 s
     # (up to 1.6 s seen); then the realtime loop's latency: a few periods, 81 ms seen once
     # while another test run shared the two cores
-    assert stamps[zero] - before_ns <= 2.5e9 and stamps[zero] - stamps[declared] <= 200 * MS
+    assert stamps[zero] - before_ns <= 4.5e9 and stamps[zero] - stamps[declared] <= 200 * MS
     assert np.all(efforts[zero:clean] == 0.0)
     assert np.all(positions[start + 5:clean] == positions[clean - 1])  # (5: in flight)
     values = values_of(back)
