@@ -47,7 +47,9 @@ from .link import DeviceLink, LinkError, Reading
 from .protocol import DUTY_FULL, Identify, Measures, Status
 from ..safety.layer import SafetyLayer
 
-MODES = ('realtime', 'lockstep')
+COUNTED = (Status.HELD | Status.TIMEOUT | Status.DUTY_LIMITED | Status.HIGH_POWER
+           | Status.OVER_CURRENT | Status.REFUSED)
+"""The device's flags that ``SerialPlant`` counts (diagnostics)."""
 
 
 def pwm_volts(duty: int, pwm_bits: int, supply_voltage: float) -> float:
@@ -106,9 +108,7 @@ class LinkReader:
         Opening again flushes them, and the clock anchors on a sample that has just come.
         """
         try:
-            with self.lock:
-                check_device(self.link.open(str(self.link.port), self.link.baud), self.channels,
-                             self.sample_rate)
+            self._open()
         except LinkError as error:
             self.connected = False
             self.lost_reason = self._loss = str(error)
@@ -161,13 +161,19 @@ class LinkReader:
                 self.readings.extend(readings)
                 self._wake()
 
+    def _open(self, again: bool = False) -> Identify:
+        """Open the link's port (counted as a reconnection if ``again``); check the device."""
+        with self.lock:
+            link = self.link
+            identify = link.reconnect() if again else link.open(str(link.port), link.baud)
+            check_device(identify, self.channels, self.sample_rate)
+        return identify
+
     def _reconnect(self) -> None:
         if self._stop.wait(self.reconnect_interval):
             return
         try:
-            with self.lock:
-                identify = self.link.reconnect()
-                check_device(identify, self.channels, self.sample_rate)
+            identify = self._open(again=True)
         except LinkError as error:
             with self.lock:
                 self.link.close()
@@ -245,8 +251,7 @@ class SerialPlant:
         self.sensor_faults = 0
         self.line_faults = 0
         self.flag_counts = dict.fromkeys(
-            (Status.HELD, Status.TIMEOUT, Status.DUTY_LIMITED, Status.HIGH_POWER,
-             Status.OVER_CURRENT, Status.REFUSED), 0)
+            (flag for flag in Status if flag & COUNTED), 0)
         self.last_flag_k = dict.fromkeys(self.flag_counts, -(10**12))
         self.events: deque[tuple[bool, str]] = deque()
         """(is an error, text): the host faults' starts and ends, for the node to log."""
@@ -292,10 +297,11 @@ class SerialPlant:
             self.voltage[c] = voltage if math.isfinite(voltage) else self.applied[c]
             self.current[c] = reading.current[c]
         self.safety.advance(periods * self.dt, self.voltage, self.current)
-        for flag in self.flag_counts:
-            if flag in status:
-                self.flag_counts[flag] += 1
-                self.last_flag_k[flag] = k
+        if status & COUNTED:  # most samples carry none: no loop over the flags
+            for flag in self.flag_counts:
+                if flag in status:
+                    self.flag_counts[flag] += 1
+                    self.last_flag_k[flag] = k
         self._judge_sensor(Status.SENSOR_RANGE in status, reading.position)
         self._judge_line(k)
         return True

@@ -141,14 +141,17 @@ class Graph:
               label: str | None = None) -> subprocess.Popen:
         """Start one node process."""
         label = label or name
+        return self._spawn(self.command(name, params, label=label), label)
+
+    def _spawn(self, command: list[str], label: str) -> subprocess.Popen:
+        """Start a process logging to ``<label>.log``; keep it as ``self.processes[label]``."""
         if self.log_dir:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             out: Any = open(self.log_dir / f'{label}.log', 'wb')  # noqa: SIM115 (kept open)
             self._logs.append(out)
         else:
             out = subprocess.DEVNULL
-        process = subprocess.Popen(self.command(name, params, label=label), env=self.env,
-                                   stdout=out, stderr=subprocess.STDOUT)
+        process = subprocess.Popen(command, env=self.env, stdout=out, stderr=subprocess.STDOUT)
         self.processes[label] = process
         return process
 
@@ -166,15 +169,7 @@ class Graph:
         for name, params in nodes.items():
             if params:
                 command += ['--params-file', str(self._overrides(name, name, params))]
-        if self.log_dir:
-            self.log_dir.mkdir(parents=True, exist_ok=True)
-            out: Any = open(self.log_dir / f'{label}.log', 'wb')  # noqa: SIM115 (kept open)
-            self._logs.append(out)
-        else:
-            out = subprocess.DEVNULL
-        process = subprocess.Popen(command, env=self.env, stdout=out, stderr=subprocess.STDOUT)
-        self.processes[label] = process
-        return process
+        return self._spawn(command, label)
 
     def wait(self, label: str, timeout: float) -> int:
         """Wait for one process to exit; return its exit code."""
