@@ -36,7 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_blas.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --recorder
-	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py
+	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol
 
 # The board's firmware (firmware/README.md): the .hex and its size; needs gcc-avr and avr-libc.
 firmware:

@@ -6,6 +6,9 @@ way) and composed in one process (``nodes.composed``); ``--duration`` simulated 
 (default 20). The time counts from the plant's start to its exit, less its 0.5 s start delay:
 discovery and the nodes' start are in it, so a longer run comes out a little cheaper per
 sample. ``SMA_EXECUTOR=single`` measures the SingleThreadedExecutor instead.
+
+``--protocol`` then runs the whole 240 s protocol on rig A, composed, without and with the
+recorder, and prints its wall time (issue 12's target: under 80 s).
 """
 
 import argparse
@@ -56,12 +59,16 @@ def run(rig, recorder, composed, duration, domain):
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--duration', type=float, default=20.0)
+    parser.add_argument('--protocol', action='store_true',
+                        help='also the whole protocol on rig A, composed (about 3 minutes)')
+    parser.add_argument('--only-protocol', action='store_true',
+                        help='the whole protocol only')
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     executor = os.environ.get('SMA_EXECUTOR', 'events')
     print(f'lockstep, {args.duration:g} s simulated per graph, {executor} executor')
     domain = 90
-    for rig in ('single_wire', 'antagonistic'):
+    for rig in () if args.only_protocol else ('single_wire', 'antagonistic'):
         for recorder in (False, True):
             for composed in (False, True):
                 wall = run(rig, recorder, composed, args.duration, domain)
@@ -70,6 +77,16 @@ def main():
                 print(f'  {rig:12s} {"with" if recorder else "without"} recorder, '
                       f'{"composed " if composed else "separate "}: {1e3 * wall / samples:.3f} ms '
                       f'per sample ({args.duration / wall:.1f} x real time)', flush=True)
+    if args.protocol or args.only_protocol:
+        from sma_laguerre_control.scenario.references import load_reference
+        seconds = load_reference('variable_steps').duration
+        print(f'the whole protocol ({seconds:g} s simulated), rig A, composed:')
+        for recorder in (False, True):
+            wall = run('single_wire', recorder, True, seconds, domain)
+            domain += 1
+            print(f'  {"with" if recorder else "without"} recorder: {wall:.1f} s of wall time '
+                  f'({seconds / wall:.2f} x real time, {1e3 * wall / (seconds * 1000 + 1):.3f} '
+                  'ms per sample)', flush=True)
 
 
 if __name__ == '__main__':

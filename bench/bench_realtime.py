@@ -1,16 +1,27 @@
 """
 Benchmark: the node graph in realtime mode at 1 kHz, on this machine.
 
-Starts rig A's graph (identifier, controller, reference_generator, plant; optionally the
-recorder) as processes on an isolated domain, lets it run, and prints what the nodes report on
-/diagnostics: the plant's missed sample periods (the wire integrates over them), achieved
-rate and worst period, the controller's missed samples and latency (receipt of a sample to its
-command published). ``--criteria`` records the run (the recorder is added), analyses the bag
-and prints the criteria beside the offline loop's for the same protocol and seconds (the
-offline loop is the lockstep graph, bit for bit: test_nodes.py). Asserts nothing.
+Starts rig A's graph (identifier, controller, reference_generator, plant; with ``--recorder``
+the recorder too) on an isolated domain, lets the plant run ``--seconds`` of wall time (its
+``duration``), and prints:
+
+- the plant's late ticks (a timer firing that found more than one sample period elapsed) and
+  missed periods (the periods it integrated over without publishing a sample), achieved rate
+  and worst period, from its final /diagnostics;
+- the controller's missed samples and latency (receipt of a sample to its command published);
+- with the recorder: the samples in the bag against the samples the plant published (a gap
+  in the bag's sample stamps that the plant did not miss is a sample the recorder lost);
+- CPU per process (user + system time over the run, in % of one core): per node with
+  ``--processes separate``.
+
+``--processes``: ``separate`` (one process per node, as ``ros2 run``), ``composed`` (all in one
+process on one executor), or ``plant-apart`` (the plant alone, the others composed).
+``--criteria`` records the run, analyses the bag and prints the criteria beside the offline
+loop's for the same protocol and seconds. Asserts nothing.
 """
 
 import argparse
+import os
 from pathlib import Path
 import tempfile
 import time
@@ -19,32 +30,59 @@ from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from sma_laguerre_control import analysis
 from sma_laguerre_control.nodes.graph import Graph
+
+NODES = ('recorder', 'identifier', 'controller', 'reference_generator', 'plant')
+TICKS = os.sysconf('SC_CLK_TCK')
+
+
+def cpu_seconds(pid):
+    """Return a process's user + system CPU time so far, s (None once it is gone)."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def bag_samples(bag):
+    """Return the joint_states sample stamps in a bag, ns, sorted."""
+    from rosbags.highlevel import AnyReader
+    stamps = []
+    with AnyReader([bag]) as reader:
+        wanted = [c for c in reader.connections if c.topic == '/joint_states']
+        for connection, _, raw in reader.messages(connections=wanted):
+            message = reader.deserialize(raw, connection.msgtype)
+            stamps.append(message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec)
+    return sorted(stamps)
 
 
 def main() -> None:
     """Run the graph and print the figures."""
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--seconds', type=float, default=20.0)
     parser.add_argument('--recorder', action='store_true', help='also record a bag')
+    parser.add_argument('--processes', choices=('separate', 'composed', 'plant-apart'),
+                        default='separate')
     parser.add_argument('--domain-id', type=int, default=130)
     parser.add_argument('--profile', choices=('robust', 'paper'), default='robust')
     parser.add_argument('--criteria', action='store_true',
                         help='record, analyse, and compare with the offline loop')
     args = parser.parse_args()
-    bag = Path(tempfile.mkdtemp(prefix='bench_realtime_')) / 'bag'
+    folder = Path(tempfile.mkdtemp(prefix='bench_realtime_'))
+    bag = folder / 'bag'
     if args.criteria:
         args.recorder = True
     latest = {}
     files = [Graph.config('single_wire')]
     if args.profile == 'paper':
         files.append(Graph.config('paper'))
-    with Graph(args.domain_id, files) as graph:
-        if args.recorder:
-            graph.start('recorder', {'output': str(bag)})
-        for name in ('identifier', 'controller', 'reference_generator', 'plant'):
-            graph.start(name)
+    nodes = {name: {} for name in NODES if args.recorder or name != 'recorder'}
+    if args.recorder:
+        nodes['recorder'] = {'output': str(bag)}
+    nodes['plant'] = {'duration': args.seconds}
+    with Graph(args.domain_id, files, log_dir=folder / 'logs') as graph:
         context = Context()
         rclpy.init(context=context, domain_id=args.domain_id)
         node = rclpy.create_node('bench', context=context)
@@ -55,34 +93,74 @@ def main() -> None:
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        end = time.monotonic() + args.seconds
+
+        def spin(seconds):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.05)
+        others = {name: params for name, params in nodes.items() if name != 'plant'}
+        if args.processes == 'composed':
+            plant = graph.start_composed(nodes, label='composed')
+        else:
+            if args.processes == 'separate':
+                for name, params in others.items():
+                    graph.start(name, params)
+            else:
+                graph.start_composed(others, label='others')
+            spin(3.0)  # the others up and discovered before the plant's first sample
+            plant = graph.start('plant', nodes['plant'])
+        start_cpu = {label: cpu_seconds(p.pid) for label, p in graph.processes.items()}
+        start = time.monotonic()
         worst_latency = 0.0
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.1)
+        cpu, sampled = dict(start_cpu), start
+        while plant.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() - sampled > 0.5:  # the last reading before a process ends
+                sampled = time.monotonic()
+                now = {label: cpu_seconds(p.pid) for label, p in graph.processes.items()}
+                cpu.update({label: value for label, value in now.items() if value is not None})
             if 'controller' in latest:
                 worst_latency = max(worst_latency,
                                     float(latest['controller']['latency max s']))
+        spin(0.3)  # the plant's final /diagnostics
+        wall = sampled - start
+        graph.stop()
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
-    plant, controller = latest.get('plant', {}), latest.get('controller', {})
-    samples = int(plant.get('samples', 0))
-    missed = int(plant.get('missed samples', 0))
-    print(f'realtime, rig A, {args.seconds:g} s{" with recorder" if args.recorder else ""}:')
-    print(f'  plant: {samples} sample periods simulated, {samples - missed} published '
-          f'({plant.get("achieved rate Hz")} per s), missed periods {missed} '
-          f'({100 * missed / max(samples, 1):.2f} %), worst period '
-          f'{float(plant.get("max period s", "nan")) * 1e3:.2f} ms')
+    plant_status, controller = latest.get('plant', {}), latest.get('controller', {})
+    samples = int(plant_status.get('samples', 0))
+    missed = int(plant_status.get('missed samples', 0))
+    late = int(plant_status.get('late samples', 0))
+    ticks = samples - missed
+    print(f'realtime, rig A, {args.seconds:g} s{" with recorder" if args.recorder else ""}, '
+          f'{args.processes}:')
+    print(f'  plant: {samples} sample periods, {ticks} published '
+          f'({plant_status.get("achieved rate Hz")} per s); late ticks {late} '
+          f'({100 * late / max(ticks, 1):.3f} %), missed periods {missed} '
+          f'({100 * missed / max(samples, 1):.3f} %), worst period '
+          f'{float(plant_status.get("max period s", "nan")) * 1e3:.2f} ms')
     print(f'  controller: {controller.get("samples")} commands, missed samples '
           f'{controller.get("missed samples")}, latency mean '
           f'{float(controller.get("latency mean s", "nan")) * 1e6:.0f} us (last second), '
           f'worst seen {worst_latency * 1e6:.0f} us')
+    print('  CPU over the run (% of one core): ' + ', '.join(
+        f'{label} {100 * (cpu[label] - start_cpu[label]) / wall:.0f}'
+        for label in cpu if cpu[label] is not None and start_cpu[label] is not None))
+    if args.recorder:
+        stamps = bag_samples(bag)
+        span = round((stamps[-1] - stamps[0]) * 1e-6) + 1 if stamps else 0
+        lost = span - len(stamps) - missed
+        print(f'  recorder: {len(stamps)} samples in the bag of {ticks} published; '
+              f'{span - len(stamps)} gaps in its span of {span} periods, of which the plant '
+              f'missed {missed}: {max(lost, 0)} lost by the recorder')
     if args.criteria:
         compare(bag, args.seconds, args.profile)
 
 
 def compare(bag: Path, seconds: float, profile: str) -> None:
     """Print the realtime bag's criteria beside the offline loop's."""
+    from sma_laguerre_control import analysis
     from sma_laguerre_control.experiments import runs as ex
     signals = analysis.read_bag(bag)
     start = signals.time[0]

@@ -6,9 +6,11 @@ crash could, and check that ``reindex`` recovers exactly what reached the file; 
 run the recorder as a process of its own and kill it.
 """
 
+import os
 import random
 import shutil
 import signal
+import tempfile
 
 import numpy as np
 import pytest
@@ -21,7 +23,8 @@ from sensor_msgs.msg import JointState
 from sma_laguerre_control import analysis
 from sma_laguerre_control.cli import reindex
 from sma_laguerre_control.nodes.graph import Graph
-from sma_laguerre_control.nodes.recorder import flush_storage, header_stamp, HISTORY_DEPTH
+from sma_laguerre_control.nodes.recorder import (
+    flush_storage, header_stamp, HISTORY_DEPTH, Syncer)
 from std_msgs.msg import Header
 
 pytestmark = pytest.mark.integration
@@ -109,6 +112,43 @@ def test_rosbags_buffers_and_flush_storage_puts_the_messages_in_the_file(tmp_pat
     assert reindex.main([str(before)]) == 2  # rosbags holds it all in memory (mcap) or uncommitted
     assert reindex.main([str(after)]) == 0
     assert contents(after) == [('/joint_states', k * 1_000_000, cdr(k)) for k in range(300)]
+
+
+def test_a_flush_without_sync_writes_the_mcap_chunk_and_leaves_sqlite3_uncommitted(tmp_path):
+    """``sync=None``: what SIGKILL needs (the chunk in the file), not what a power loss needs."""
+    calls = []
+    for storage in (StoragePlugin.MCAP, StoragePlugin.SQLITE3):
+        bag = tmp_path / storage.name
+        writer = Writer(bag, version=9, storage_plugin=storage)
+        writer.open()
+        connection = writer.add_connection('/joint_states', JOINT_STATE, typestore=TYPESTORE)
+        for k in range(100):
+            writer.write(connection, k * 1_000_000, cdr(k))
+        flush_storage(writer, None)
+        snapshot(bag, tmp_path / f'{storage.name}_unsynced')
+        flush_storage(writer, calls.append)
+        writer.close()
+    assert reindex.main([str(tmp_path / 'MCAP_unsynced')]) == 0
+    assert len(contents(tmp_path / 'MCAP_unsynced')) == 100
+    assert reindex.main([str(tmp_path / 'SQLITE3_unsynced')]) == 2  # nothing committed yet
+    assert len(calls) == 1 and isinstance(calls[0], int)  # mcap's descriptor; sqlite3 commits
+
+
+def test_syncer_syncs_on_its_thread_and_keeps_the_error():
+    """The recorder's fsync thread: a request returns at once; a failure is kept, not raised."""
+    syncer = Syncer()
+    with tempfile.TemporaryFile() as file:
+        file.write(b'x')
+        file.flush()
+        syncer.request(file.fileno())
+        syncer.stop()
+    assert syncer.error is None and not syncer._thread.is_alive()
+    syncer = Syncer()
+    with pytest.raises(OSError):
+        os.fstat(9999)  # a descriptor that is not open: fsync fails with EBADF
+    syncer.request(9999)
+    syncer.stop()
+    assert isinstance(syncer.error, OSError)
 
 
 def write_batches(bag, storage, batches=12, size=40, compression=False):
@@ -314,7 +354,12 @@ def test_progress_carries_the_stamp_of_the_latest_measurement_written(tmp_path):
 
 @pytest.mark.parametrize('storage, domain', [('mcap', 161), ('sqlite3', 162)])
 def test_sigkill_loses_at_most_about_the_last_second(tmp_path, storage, domain):
-    """The recorder killed mid-run: reindex gives back every sample up to ~1 s before."""
+    """
+    The recorder killed mid-run: reindex gives back every sample up to ~1 s before.
+
+    mcap: up to about the last ``CHUNK_PERIOD`` (0.1 s; 0.5 s allowed for the progress
+    topic's own 0.1 s timer and a loaded machine); sqlite3: about the last ``FLUSH_PERIOD``.
+    """
     bag = tmp_path / 'bag'
     deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -344,7 +389,8 @@ def test_sigkill_loses_at_most_about_the_last_second(tmp_path, storage, domain):
     recovered = np.array(measurement_stamps(bag))
     print(f'{storage}: recovered {recovered.size} samples, the last '
           f'{(last_written - recovered[-1]) * 1e-9:.3f} s before the last one reported written')
-    assert recovered[-1] >= last_written - 1_500_000_000
+    allowed = 500_000_000 if storage == 'mcap' else 1_500_000_000
+    assert recovered[-1] >= last_written - allowed
     assert recovered[-1] - recovered[0] >= 2_000_000_000
     # Every sample the probe got (it cannot take all of 1 kHz) in that span is in the bag.
     between = [s for s in seen if recovered[0] <= s <= recovered[-1]]

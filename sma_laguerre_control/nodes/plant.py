@@ -6,8 +6,9 @@ hold), the sensor measures it, and ``joint_states`` carries the sample time, the
 displacement and the input applied over that period (``effort``), so that every sample pairs y
 and u exactly.
 
-``time_mode: realtime``: the simulated wire follows the wall clock, as a real one does. A
-timer fires at the sample rate; at each firing the rig integrates over the whole wall time
+``time_mode: realtime``: the simulated wire follows the wall clock, as a real one does. The
+plant's loop ticks at the sample rate (``_run_realtime``: the executor is spun until the next
+sample is due); at each tick the rig integrates over the whole wall time
 elapsed since the last sample, in sample periods (several if the computer was late: each is
 counted as a missed sample), and one sample is published. Samples are stamped on the grid of
 sample periods from the start (``start + k T``, wall-clock time), as a data-acquisition board
@@ -80,7 +81,7 @@ from std_srvs.srv import SetBool
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
 from .parameters import ConfigurationError, ParameterizedNode
-from .process import executor_for, main_for, spin_once
+from .process import executor_for, main_for, realtime_scheduling, spin_once
 from .qos import CLOCK_QOS, SAMPLE_QOS
 from .schema import Param, SHARED
 from ..contract import (
@@ -120,6 +121,10 @@ PARAMS: tuple[Param, ...] = SHARED + (
           0, 100, read_only=True),
     Param('start_delay', 0.0, 'lockstep: wall time to wait after that (lets discovery settle)',
           0.0, 60.0, read_only=True, unit='s'),
+    Param('realtime_priority', 50, 'realtime simulation: SCHED_FIFO priority (1-99) of the '
+          "plant's thread, so that a busy computer does not delay its ticks; 0: the normal "
+          'scheduler; refused without the privilege (then a warning, and the normal scheduler)',
+          0, 99, read_only=True),
     Param('self_sensing', '', 'rig A: a wire resistance -> displacement calibration (in '
           'sim/self_sensing, e.g. single_wire, or a path); publishes self_sensing from the '
           'measured V and I; empty: off', read_only=True),
@@ -262,6 +267,8 @@ class PlantNode(ParameterizedNode):
         self.command_timeouts = 0
         self._applied = 0.0
         self._last_tick: float | None = None
+        self.scheduling = 'the normal scheduler'
+        """What the realtime loop's thread runs under (``realtime_priority``)."""
         self._max_period = 0.0
         self._done = False
         self._dt_ns = int(round(self.dt * 1e9))
@@ -282,8 +289,6 @@ class PlantNode(ParameterizedNode):
         self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self._diagnostics = Diagnostics(self, self._report)
-        if not self.lockstep and not self.serial:
-            self._timer = self.create_timer(self.dt, self._tick)
         where = (f'the board on {v["serial_port"]}' if self.serial else 'simulated')
         self.get_logger().info(f'{rig.name} ({rig.path}), {where}, in {v["time_mode"]} mode at '
                                f'{v["sample_rate"]:g} Hz')
@@ -596,7 +601,7 @@ class PlantNode(ParameterizedNode):
             return
         due = int((now - self._start_steady) / self.dt + 0.5) - self.samples
         if due < 1:
-            return  # the timer fired early: no period has elapsed yet
+            return  # early: no period has elapsed yet
         period = now - self._last_tick
         self._last_tick = now
         if period > self._max_period:
@@ -625,6 +630,11 @@ class PlantNode(ParameterizedNode):
         serial backend's link thread wakes a SingleThreadedExecutor through a guard condition,
         which the EventsExecutor does not take.
         """
+        if not self.lockstep and not self.serial:  # before the executor: its threads inherit it
+            self.scheduling, refused = realtime_scheduling(self.values['realtime_priority'])
+            if refused:
+                self.get_logger().warning(f'realtime: {refused}; the ticks may come late on a '
+                                          'busy computer')
         with executor_for(self, others, events=not self.serial) as executor:
             self._run(executor)
             # The final state on /diagnostics (a trip in the last second of a run would
@@ -637,8 +647,7 @@ class PlantNode(ParameterizedNode):
             self._run_serial(executor)
             return
         if not self.lockstep:
-            while not self._done and spin_once(executor, 0.1):
-                pass
+            self._run_realtime(executor)
             return
         if not self._wait_for_start(executor):
             return
@@ -658,6 +667,28 @@ class PlantNode(ParameterizedNode):
             elif monotonic() - sent > self.values['lockstep_timeout']:
                 said = self._say_waiting(said)
                 sent = monotonic()
+
+    def _run_realtime(self, executor: Any) -> None:
+        """
+        Realtime: tick on the wall clock from this loop, the executor spun in between.
+
+        *Decision* (issue 12): not an rclpy timer. The EventsExecutor fires a timer from a
+        thread of its own, which then wakes the executor's: two wake-ups per sample, each a
+        chance for the scheduler to be late, and 0.3 % of a lone plant's ticks came late on a
+        busy machine. Here the executor waits for events only until the next sample is due
+        (spin_once with that timeout) and this thread then ticks: one wake-up. When the
+        computer is late, one event is still taken per tick, so commands keep coming.
+        """
+        self._tick()  # sample 0: starts the clock
+        while not self._done:
+            wait = self._start_steady + (self.samples + 1) * self.dt - monotonic()
+            if wait > 0.0:
+                if not spin_once(executor, min(wait, 0.1)):
+                    return
+                continue
+            self._tick()
+            if not spin_once(executor, 0.0):
+                return
 
     def _recorder_ready(self, window: int) -> bool:
         """Lockstep: True unless a recorder is more than ``window`` samples behind."""
@@ -727,6 +758,8 @@ class PlantNode(ParameterizedNode):
             values.update(self._serial_values())
         else:
             values['displacement m'] = rig.displacement
+            if not self.lockstep:
+                values['scheduling'] = self.scheduling
             for key, value in self._wiring.values:
                 values[key] = value(rig)
         values.update({'armed': safety.armed, 'safety trips': safety.trips,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 import faulthandler
+import gc
 import os
 import signal
 import sys
@@ -133,6 +134,11 @@ def main_for_all(node_classes: Sequence[type[Node]], args: Sequence[str] | None 
     ``Node.destroy_node``: the stacks that Graph.stop's SIGUSR1 wrote to the log), after the
     node had done its work and the recorder had closed its bag. Then the process says so on
     stderr, writes every thread's stack, and exits with its code anyway.
+
+    Once the nodes are made, what the process holds so far (rclpy, numpy, the nodes: some
+    hundred thousand objects) is frozen out of the garbage collector (``gc.freeze``): a full
+    collection then looks only at what was made since. Before, one took about 15 ms, and a
+    realtime plant's 1 kHz tick missed 15 periods each time.
     """
     faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)
@@ -147,6 +153,8 @@ def main_for_all(node_classes: Sequence[type[Node]], args: Sequence[str] | None 
     try:
         for making in node_classes:
             nodes.append(making())  # type: ignore[call-arg]  # the node classes take no argument
+        gc.collect()
+        gc.freeze()
         runners = [node for node in nodes if hasattr(node, 'run')]
         if runners:
             others = [node for node in nodes if node is not runners[0]]
@@ -181,6 +189,27 @@ def _teardown(nodes: Sequence[Node], code: int) -> None:
         rclpy.try_shutdown()
     finally:
         watchdog.cancel()
+
+
+def realtime_scheduling(priority: int) -> tuple[str, str | None]:
+    """
+    Put the calling thread under SCHED_FIFO at ``priority`` (1-99; 0: leave it as it is).
+
+    Return (what the thread runs under, why not, or None). Threads it creates afterwards
+    inherit the policy (Linux). Refused without the privilege (root, CAP_SYS_NICE, or an
+    ``rtprio`` limit in /etc/security/limits.conf, as ros2_control's realtime threads need);
+    the thread then stays under the normal scheduler, and the caller says so.
+    """
+    if priority <= 0:
+        return 'the normal scheduler (realtime_priority 0)', None
+    if not hasattr(os, 'sched_setscheduler'):
+        return 'the normal scheduler', 'this system has no sched_setscheduler'
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as error:
+        return 'the normal scheduler', (f'SCHED_FIFO {priority} refused ({error.strerror}): '
+                                        'allow it with an rtprio limit (README, "Realtime")')
+    return f'SCHED_FIFO {priority}', None
 
 
 def wall_timer(node: Node, period: float, callback: Callable[[], None]) -> Any:

@@ -18,12 +18,14 @@ against the publishers' keep-last writers loses messages just the same; a bound 
 memory of a recorder that cannot keep up (realtime mode on an overloaded machine) bounded, and
 what it loses shows in the bag as missing stamps.
 
-Crash safety: every ``FLUSH_PERIOD`` (1 s of wall time) what has been written reaches the
-file: the mcap chunk in progress is closed and the file flushed and fsynced (rosbags keeps a
-chunk in memory until it holds 1 MiB, several seconds at 1 kHz), the sqlite3 transaction is
-committed (rosbags commits only at close). After SIGKILL or a power loss, the bag has no
-metadata.yaml (rosbags writes it at close) and an mcap file has no summary; ``reindex BAG``
-recovers everything up to about the last second.
+Crash safety: every ``CHUNK_PERIOD`` (0.1 s of wall time) the mcap chunk in progress is
+closed and written to the file (rosbags keeps a chunk in memory until it holds 1 MiB, several
+seconds at 1 kHz), and every ``FLUSH_PERIOD`` (1 s) the file is fsynced, on a thread of its
+own (``Syncer``) so that no callback of the process waits for the disk; the sqlite3
+transaction is committed every ``FLUSH_PERIOD`` (rosbags commits only at close). After
+SIGKILL or a power loss, the bag has no metadata.yaml (rosbags writes it at close) and an
+mcap file has no summary; ``reindex BAG`` recovers everything up to about the last 0.1 s
+(SIGKILL) or 1 s (a power loss).
 
 Progress: ``~/progress`` (std_msgs/Header; reliable, keep last 10, volatile) carries the
 header stamp of the latest measurement (``joint_states`` in the node's namespace, if recorded)
@@ -35,6 +37,7 @@ never falls far behind (backpressure).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from datetime import datetime
 from functools import partial
 import importlib
@@ -42,6 +45,7 @@ import os
 from pathlib import Path
 import struct
 import sys
+import threading
 from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -67,7 +71,15 @@ PARAMS = (
 HISTORY_DEPTH = 2000
 """Messages each subscription keeps while the recorder is behind (see the module docstring)."""
 FLUSH_PERIOD = 1.0
-"""Wall time between two flushes of the bag to its file, s: what a crash can lose."""
+"""Wall time between two flushes of the bag to the disk, s: what a power loss can lose."""
+CHUNK_PERIOD = 0.1
+"""
+Wall time between two writes of the bag's mcap chunk to its file, s: what SIGKILL can lose.
+
+Closing a chunk costs about 0.6 us per message in rosbags (its message index is written one
+integer at a time): 3 ms for the 5000 messages of a second at 1 kHz, which held a composed
+realtime plant's tick once a second; every 0.1 s it is 0.3 ms.
+"""
 PROGRESS_EVERY = 20
 """Measurements written between two progress messages (besides the 0.1 s timer)."""
 PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -104,9 +116,14 @@ def header_stamp(data: bytes) -> tuple[int, int] | None:
     return struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
 
 
-def flush_storage(writer: Writer) -> None:
+def flush_storage(writer: Writer, sync: Callable[[int], None] | None = os.fsync) -> None:
     """
-    Make what has been written to the bag reach its file (and the disk).
+    Make what has been written to the bag reach its file (and, with ``sync``, the disk).
+
+    ``sync`` makes the mcap file's descriptor durable: ``os.fsync`` here and now, a
+    ``Syncer``'s ``request`` to do it on a thread of its own, or None: the chunk only reaches
+    the file (the operating system has it, a killed process loses none of it; a power loss
+    may). An sqlite3 bag commits only with a ``sync`` (sqlite syncs the disk at each commit).
 
     rosbags 0.11.9 has no public flush: its mcap storage keeps the current chunk in memory
     until it holds 1 MiB, and its sqlite3 storage commits at close only. This is the one place
@@ -121,11 +138,61 @@ def flush_storage(writer: Writer) -> None:
         if storage.chunk.msgs:  # a chunk without messages (schemas, channels) waits for one
             storage.close_chunk()
         storage.bio.flush()
-        os.fsync(storage.bio.fileno())
+        if sync is not None:
+            sync(storage.bio.fileno())
     elif isinstance(storage, Sqlite3Writer):
-        storage.conn.commit()  # synchronous=FULL (sqlite's default): durable when it returns
+        if sync is not None:
+            storage.conn.commit()  # synchronous=FULL (sqlite's default): durable when it returns
     else:
         raise TypeError(f'cannot flush a {type(storage).__name__} storage')
+
+
+class Syncer:
+    """
+    fsync a file on a thread of its own, so that the executor's thread never waits for a disk.
+
+    An fsync of the bag takes 3-5 ms here (the mcap chunk of the last second): on the
+    executor's thread that held every callback of the process, and a composed realtime plant's
+    1 kHz tick was late once a second. ``request(fd)`` returns at once; the thread syncs the
+    descriptor (a request made while one is under way is merged with the next). ``stop()``
+    waits for the sync under way and ends the thread: call it before the file is closed.
+    """
+
+    def __init__(self) -> None:
+        self._wanted: int | None = None
+        self._stopping = False
+        self._condition = threading.Condition()
+        self.error: OSError | None = None
+        """The last fsync's failure (a full or lost disk), for the node to report."""
+        self._thread = threading.Thread(target=self._run, name='bag-fsync', daemon=True)
+        self._thread.start()
+
+    def request(self, descriptor: int) -> None:
+        """Ask for ``descriptor`` to be synced; return at once."""
+        with self._condition:
+            self._wanted = descriptor
+            self._condition.notify()
+
+    def stop(self) -> None:
+        """Finish the sync under way (and one asked for), then end the thread."""
+        with self._condition:
+            self._stopping = True
+            self._condition.notify()
+        self._thread.join()
+
+    def _run(self) -> None:
+        while True:
+            with self._condition:
+                while self._wanted is None and not self._stopping:
+                    self._condition.wait()
+                descriptor, self._wanted = self._wanted, None
+                if descriptor is None:
+                    return
+            try:
+                os.fsync(descriptor)
+                self.error = None
+            except OSError as error:
+                self.error = error
 
 
 def message_class(type_name: str) -> type:
@@ -151,6 +218,7 @@ class RecorderNode(ParameterizedNode):
         self._writer = Writer(path, version=9, storage_plugin=plugin)
         self._writer.open()
         _sync_directory(path)
+        self._syncer = Syncer()
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._wanted = {self.resolve_topic_name(t): t for t in v['topics']}
         self._optional = RECORDED_OPTIONAL if list(v['topics']) == DEFAULT_TOPICS else frozenset()
@@ -166,7 +234,8 @@ class RecorderNode(ParameterizedNode):
         self._progressing = False
         self._progress_publisher = self.create_publisher(Header, PROGRESS, PROGRESS_QOS)
         wall_timer(self, 0.1, self._publish_progress)
-        wall_timer(self, FLUSH_PERIOD, self._flush)
+        self._chunks = 0
+        wall_timer(self, CHUNK_PERIOD, self._flush)
         # Discovery runs on wall time: with use_sim_time, simulated time only starts once the
         # plant runs, and a lockstep plant may wait for this recorder to subscribe.
         wall_timer(self, 0.1, self._discover)
@@ -231,7 +300,11 @@ class RecorderNode(ParameterizedNode):
         if self._closed:
             return
         try:
-            flush_storage(self._writer)
+            self._chunks += 1
+            durable = self._chunks % round(FLUSH_PERIOD / CHUNK_PERIOD) == 0
+            flush_storage(self._writer, self._syncer.request if durable else None)
+            if self._syncer.error is not None:
+                raise self._syncer.error
         except OSError as error:  # a full disk: say so, and keep recording what fits
             self.get_logger().error(f'cannot flush {self.path}: {error}',
                                     throttle_duration_sec=10.0)
@@ -240,6 +313,7 @@ class RecorderNode(ParameterizedNode):
         """Close the bag (writes the metadata and the mcap summary); idempotent."""
         if not self._closed:
             self._closed = True
+            self._syncer.stop()  # no fsync of a descriptor that close() frees
             self._writer.close()
             total = sum(self.counts.values())
             # print, not the logger: after SIGINT the context (and /rosout) is already down
