@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 import math
+import struct
 from typing import Any, Protocol
 
 MEASUREMENT = 'joint_states'
@@ -90,6 +91,20 @@ class Time(Protocol):
 def stamp_nanoseconds(stamp: Time) -> int:
     """Return a builtin_interfaces/Time as integer nanoseconds (model ticks use these)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def header_stamp(data: bytes) -> tuple[int, int] | None:
+    """
+    Return (sec, nanosec) of the header stamp that starts a CDR message, or None.
+
+    The 4-byte encapsulation header (0x00 0x01: little endian, 0x00 0x00: big endian), then
+    the message's first field, std_msgs/Header, whose first field is the stamp: int32 sec,
+    uint32 nanosec, aligned already. For raw subscriptions that need only the stamp (the
+    recorder, the reference_generator): no message is deserialised.
+    """
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    return struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
 
 
 def stamp_seconds(stamp: Time) -> float:

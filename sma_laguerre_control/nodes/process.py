@@ -31,8 +31,17 @@ def _request_stop(signum: int, _frame: Any) -> None:
 
 
 def stop_requested() -> bool:
-    """Return True once SIGINT or SIGTERM has arrived or ROS has been shut down."""
-    return _STOP.is_set() or not rclpy.ok()
+    """
+    Return True once SIGINT or SIGTERM has arrived or ROS has been shut down.
+
+    ``main_for_all`` has the context set the flag at its shutdown, so that this is one flag
+    test per spin: asking ``rclpy.ok()`` each time took 7 % of a composed lockstep run.
+    """
+    return _STOP.is_set() or (not _WATCHED and not rclpy.ok())
+
+
+_WATCHED = False
+"""Whether the default context sets ``_STOP`` at its shutdown (``main_for_all``)."""
 
 
 def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
@@ -142,11 +151,15 @@ def main_for_all(node_classes: Sequence[type[Node]], args: Sequence[str] | None 
     """
     faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)
+    _STOP.clear()  # (a process runs this once; a test may run it again)
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
     # rclpy takes a list only (a tuple raises TypeError); the callers pass a list or None.
     rclpy.init(args=cast('list[str] | None', args),
                signal_handler_options=SignalHandlerOptions.NO)
+    global _WATCHED
+    rclpy.get_default_context().on_shutdown(_STOP.set)
+    _WATCHED = True
     nodes: list[Node] = []
     code = 1  # until the nodes have run and stopped as they should (an exception keeps it)
     making = node_classes[0]
@@ -169,6 +182,7 @@ def main_for_all(node_classes: Sequence[type[Node]], args: Sequence[str] | None 
         code = 2
     finally:
         _teardown(nodes, code)
+        _WATCHED = False
     return code
 
 

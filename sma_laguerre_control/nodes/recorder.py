@@ -43,7 +43,6 @@ from functools import partial
 import importlib
 import os
 from pathlib import Path
-import struct
 import sys
 import threading
 from typing import Any
@@ -59,7 +58,7 @@ from .diagnostics import Diagnostics, OK, WARN
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .schema import Param
-from ..contract import MEASUREMENT, PROGRESS, RECORDED, RECORDED_OPTIONAL
+from ..contract import header_stamp, MEASUREMENT, PROGRESS, RECORDED, RECORDED_OPTIONAL
 
 DEFAULT_TOPICS = list(RECORDED)
 PARAMS = (
@@ -101,19 +100,6 @@ def offered_qos(profile: QoSProfile) -> Qos:
         lifespan=_time(profile.lifespan), liveliness=QosLiveliness(int(profile.liveliness)),
         liveliness_lease_duration=_time(profile.liveliness_lease_duration),
         avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
-
-
-def header_stamp(data: bytes) -> tuple[int, int] | None:
-    """
-    Return (sec, nanosec) of the header stamp that starts a CDR message, or None.
-
-    The 4-byte encapsulation header (0x00 0x01: little endian, 0x00 0x00: big endian), then
-    the message's first field, std_msgs/Header, whose first field is the stamp: int32 sec,
-    uint32 nanosec, aligned already.
-    """
-    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
-        return None
-    return struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
 
 
 def flush_storage(writer: Writer, sync: Callable[[int], None] | None = os.fsync) -> None:

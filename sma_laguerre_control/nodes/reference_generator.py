@@ -34,7 +34,7 @@ from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import LATCHED_QOS, SAMPLE_QOS
 from .schema import Param, SHARED
-from ..contract import MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds
+from ..contract import header_stamp, MEASUREMENT, REFERENCE, REFERENCE_STAMPED
 from ..scenario.files import ScenarioError
 from ..scenario.references import load_reference, ReferenceProfile
 
@@ -70,7 +70,9 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self.profile = profile.scaled(v['scale'], v['offset'])
         self._dt = 1.0 / v['sample_rate']
         self._publisher = self.create_publisher(Float64, REFERENCE, LATCHED_QOS)
-        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
+        # Raw: only the sample's stamp is needed, read from the CDR bytes (contract.header_stamp)
+        # without deserialising the JointState (about 4 % of a composed lockstep run's time).
+        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS, raw=True)
         self._dt_ns = int(round(1e9 / v['sample_rate']))
         self._stamped: Any = None  # the JointState to publish in lockstep mode
         if v['time_mode'] == 'lockstep':
@@ -89,15 +91,19 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self.get_logger().info(
             f'profile {self.profile.name} ({self.profile.profile}, {self.profile.duration:g} s)')
 
-    def _on_sample(self, message: JointState) -> None:
-        stamp = stamp_seconds(message.header.stamp)
+    def _on_sample(self, data: bytes) -> None:
+        sec_nanosec = header_stamp(data)
+        if sec_nanosec is None:  # not CDR: no sample a plant of this package published
+            return
+        sec, nanosec = sec_nanosec
+        stamp = sec + nanosec * 1e-9  # as contract.stamp_seconds
         first = self._start != self._start  # NaN: the first sample starts the profile
         if first:
             self._start = stamp
         self.elapsed = stamp - self._start
         value = self.profile.value(self.elapsed + self._dt)
         if self._stamped is not None:
-            nanoseconds = stamp_nanoseconds(message.header.stamp)
+            nanoseconds = sec * 1_000_000_000 + nanosec  # as contract.stamp_nanoseconds
             if first:  # the first sample's own reference, which nothing announced before it
                 self._publish_stamped(nanoseconds, self.profile.value(0.0))
             self._publish_stamped(nanoseconds + self._dt_ns, value)
