@@ -99,7 +99,7 @@ def test_reference_profiles_load_and_broken_ones_are_refused(tmp_path):
         ({'profile': 'steps', 'step_duration': 1.0, 'levels': []}, 'levels must be'),
         ({'profile': 'sine', 'amplitude': 1e-3, 'offset': 0.0, 'period': 1.0, 'phase': 1},
          "unknown key 'phase'"),
-        ({'profile': 'ramp'}, 'profile must be steps or sine'),
+        ({'profile': 'ramp'}, 'profile must be steps, sine or chirp'),
         ({'profile': 'steps', 'step_duration': 1.0, 'levels': [5.0]}, r'levels\[0\] = 5.0'),
     ]
     for document, message in cases:

@@ -4,8 +4,10 @@
 Experiments (arguments; none means all): ``table2`` (Hp x r on rig A, beside the paper's
 Table 2), ``order`` (N = 2 against N = 5), ``disturbance`` (air blown at the wire),
 ``identification`` (exponential forgetting 0.99 against DF-RLS), ``antagonistic`` (rig B),
-``baseline`` (PI with back-calculation anti-windup). Writes a markdown report with PNG
-figures (``--report``, default docs/results.md) and, with ``--json FILE``, one entry per run.
+``baseline`` (PI with back-calculation anti-windup), ``robustness``, ``levers``, ``tail``,
+``frequency`` (sine runs from 0.01 to 0.2 Hz and a chirp on rigs A and B: the closed loop's
+amplitude ratio, phase lag and -3 dB bandwidth). Writes a markdown report with PNG figures
+(``--report``, default docs/results.md) and, with ``--json FILE``, one entry per run.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ from ..core.loop import make_identifier, profile, PROFILES
 from ..experiments import runs as ex
 from ..experiments.report import fmt
 from ..scenario.files import ScenarioError
+from ..scenario.references import load_reference
 
 EXPERIMENTS = ('table2', 'order', 'disturbance', 'identification', 'antagonistic', 'baseline',
-               'robustness', 'levers', 'tail')
+               'robustness', 'levers', 'tail', 'frequency')
 R_VALUES = (1e-2, 1e-4, 0.0)
 HORIZONS = (30, 15, 3)
 PROFILE_NAMES = tuple(PROFILES)
@@ -102,6 +105,60 @@ LEVERS: dict[str, dict[str, Any]] = {
 """The robust profile with one measure taken away or changed at a time (``levers``)."""
 
 
+CHIRP = 'chirp'
+"""The chirp of the frequency experiment (sim/references/chirp.yaml)."""
+
+
+def chirp_duration() -> float:
+    """Return the chirp run's length, s: its sweep, then CHIRP_TAIL cycles at its end frequency."""
+    chirp = load_reference(CHIRP)
+    return chirp.duration + ex.CHIRP_TAIL / chirp.end_frequency
+
+
+def frequency_plan(duration: float | None = None) -> tuple[list[float | None], list[str]]:
+    """
+    Return the frequency experiment's runs for ``--duration`` and what it leaves out.
+
+    The runs: None for the chirp, then the sine frequencies (longest first, so that the longest
+    runs start first). A shortened run keeps a sine whose transient and SINE_PERIODS periods
+    fit (``runs.settle_time``), and the chirp only if its whole run does (``chirp_duration``):
+    the rest is left out, each with why.
+    """
+    kept: list[float | None] = []
+    left_out = []
+    if duration is None or duration >= chirp_duration():
+        kept.append(None)
+    else:
+        left_out.append(f'the chirp (it lasts {chirp_duration():g} s)')
+    for frequency in ex.FREQUENCIES:
+        needed = ex.settle_time(frequency) + ex.SINE_PERIODS / frequency
+        if duration is None or duration >= needed:
+            kept.append(frequency)
+        else:
+            left_out.append(f'the sine at {frequency:g} Hz (it needs {needed:g} s)')
+    return kept, left_out
+
+
+def _frequency(duration: float | None, profiles: Sequence[str], rigs: Rigs) -> list[ex.Spec]:
+    """Return the frequency experiment's runs: rig A, and rig B through its shape."""
+    runs = []
+    kept, _ = frequency_plan(duration)
+    for prof in profiles:
+        for tag, rig, shape in (('A', rigs.a, _Shape(scale=1.0, offset=0.0)),
+                                ('B', rigs.b, RIG_B_SHAPE)):
+            for frequency in kept:
+                if frequency is None:
+                    runs.append(ex.Spec('frequency', f'{tag} chirp', rig=rig, reference=CHIRP,
+                                        duration=chirp_duration(), profile=prof, **shape))
+                    continue
+                length = ex.sine_duration(frequency)
+                runs.append(ex.Spec('frequency', f'{tag} sine {frequency:g} Hz', rig=rig,
+                                    reference='sine', frequency=frequency,
+                                    duration=min(length, duration or length), profile=prof,
+                                    **shape))
+    return runs
+
+
 def specs(name: str, duration: float | None = None, pi: tuple[float, float] | None = None,
           profiles: Sequence[str] = PROFILE_NAMES, seeds: Sequence[int] = (0, 1, 2),
           rigs: Rigs = Rigs()) -> list[ex.Spec]:
@@ -166,6 +223,8 @@ def specs(name: str, duration: float | None = None, pi: tuple[float, float] | No
                         settings={'prediction_horizon': hp}, step_duration=seconds,
                         profile='robust')
                 for hp in (3, 30) for seconds in (30.0, 90.0)]
+    if name == 'frequency':
+        return _frequency(duration, profiles, rigs)
     if name == 'check':
         return [ex.Spec('check', f'A N=5 Hp=3, {CHECK_DURATION:g} s', rig=rigs.a, profile=prof,
                         duration=CHECK_DURATION) for prof in profiles]
@@ -245,6 +304,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         kp, ti, model = ex.pi_tuning(rigs.a)
         pi, tuning = (kp, ti), model
     seeds = range(args.seeds)
+    if 'frequency' in chosen:
+        _, left_out = frequency_plan(args.duration)
+        if left_out:
+            print(f'sweep: frequency: --duration {args.duration:g} s leaves out '
+                  f'{", ".join(left_out)}', flush=True)
     runs = [s for name in chosen
             for s in specs(name, args.duration, pi, args.profiles, seeds, rigs)]
     print(f'sweep: {len(runs)} runs of {", ".join(chosen)} ({", ".join(args.profiles)}) on '
@@ -259,9 +323,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             name = ' '.join(x for x in (spec.experiment, spec.variant, spec.label,
                                         spec.profile if spec.controller != 'pi' else '',
                                         f'seed {spec.seed}' if spec.seed else '') if x)
-            print(f'[{done + 1}/{len(runs)}] {name}: '
-                  f'MO {fmt(m.MO)} MST {fmt(m.MST)} MSSE {fmt(m.MSSE)} MOS {fmt(m.MOS)}'
-                  f'{" unstable" if result.unstable else ""} ({result.wall_seconds:.1f} s)',
+            if result.response:  # a sine or a chirp
+                q = result.response
+                band = analysis.bandwidth(q)
+                figures = (f'ratio {q[0].amplitude_ratio:.3f} lag {q[0].phase_lag_deg:.1f} deg'
+                           if len(q) == 1 else f'{len(q)} cycles, -3 dB ' + (
+                               f'at {band:.3f} Hz' if band is not None else
+                               f'above {max(x.frequency_hz for x in q):.3f} Hz'))
+                figures += ' (not following: unstable)' if result.unstable else ''
+            else:
+                figures = (f'MO {fmt(m.MO)} MST {fmt(m.MST)} MSSE {fmt(m.MSSE)} MOS {fmt(m.MOS)}'
+                           f'{" unstable" if result.unstable else ""}')
+            print(f'[{done + 1}/{len(runs)}] {name}: {figures} ({result.wall_seconds:.1f} s)',
                   flush=True)
     elapsed = time.perf_counter() - start
     print(f'sweep: {len(runs)} runs in {elapsed:.1f} s of wall time', flush=True)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import runs as ex
+from .. import analysis
 from ..core.loop import profile
 
 TARGETS = (
@@ -264,6 +265,253 @@ def _tail_steps(runs: list[ex.Result]) -> list[str]:
     return lines + [''] if lines else []
 
 
+FREQUENCY_FIGURE = 'frequency_response.png'
+"""The Bode-style figure of the frequency experiment, one per profile."""
+
+
+def _frequency_runs(results: Sequence[ex.Result], prof: str
+                    ) -> dict[str, tuple[list[ex.Result], ex.Result | None]]:
+    """Return {rig tag: (its sine runs by frequency, its chirp run)} of a profile."""
+    runs = [r for r in _of(list(results), 'frequency') if r.spec.profile == prof]
+    by: dict[str, tuple[list[ex.Result], ex.Result | None]] = {}
+    for r in runs:
+        tag = r.spec.label.split(' ')[0]
+        sines, chirp = by.get(tag, ([], None))
+        if r.spec.frequency is None:
+            chirp = r
+        else:
+            sines = sorted([*sines, r], key=lambda x: x.spec.frequency or 0.0)
+        by[tag] = (sines, chirp)
+    return dict(sorted(by.items()))
+
+
+def _points(runs: Sequence[ex.Result]) -> list[analysis.Response]:
+    return [q for r in runs for q in r.response]
+
+
+def _band(points: Sequence[analysis.Response]) -> str:
+    if not points:
+        return '–'
+    band = analysis.bandwidth(points)
+    if band is None:
+        return f'above the highest tested ({max(q.frequency_hz for q in points):.3g} Hz)'
+    if band == min(q.frequency_hz for q in points):
+        return f'at most {band:.3g} Hz (below -3 dB already at the lowest tested)'
+    return f'{band:.3g} Hz'
+
+
+def _mark(q: analysis.Response) -> str:
+    """Return '*' for a point at which the output does not follow the reference."""
+    return '*' if q.distortion > ex.NOT_FOLLOWING else ''
+
+
+def _nearest(points: Sequence[analysis.Response], f: float) -> analysis.Response:
+    return min(points, key=lambda q: abs(math.log(q.frequency_hz / f)))
+
+
+def _frequency(results: list[ex.Result], duration: float | None) -> list[str]:
+    """Return the frequency experiment's section: a table per profile and rig."""
+    if not _of(results, 'frequency'):
+        return []
+    chirp_shape = next((ex.reference_shape(r.spec) for r in _of(results, 'frequency')
+                        if r.spec.frequency is None), None)
+    chirp_text = (f'a logarithmic chirp from {chirp_shape.start_frequency:g} to '
+                  f'{chirp_shape.end_frequency:g} Hz over {chirp_shape.sweep_duration:g} s, '
+                  f'then {ex.CHIRP_TAIL} cycles at {chirp_shape.end_frequency:g} Hz '
+                  '(sim/references/chirp.yaml)' if chirp_shape else 'a chirp (not run here)')
+    lines = ['## Frequency response (sine and chirp)', '',
+             'The closed loop (N = 5, Hp = 3, r = 0) following sine references of '
+             f'{", ".join(f"{f:g}" for f in ex.FREQUENCIES)} Hz (sim/references/sine.yaml at '
+             f'each frequency) and {chirp_text}, on rig A and on rig B (its reference scaled '
+             'by 0.5 and shifted by -0.95 mm, as its protocol). Over whole periods, reference '
+             'and output are each fitted by least squares to a sin + b cos + c at the '
+             "reference's phase (`analysis.frequency`): amplitude ratio = output amplitude / "
+             'reference amplitude; phase lag = how far the output lags, in degrees; mean '
+             "shift = the output's mean minus the reference's; distortion = RMS of what the "
+             'fit leaves of the output over the RMS of its fundamental; saturated = share of '
+             'the samples with the command at a limit (the whole run). A sine run leaves out '
+             f'its first period or {ex.SETTLE:g} s, whichever is longer (the start from rest '
+             f"and the identifier's first adaptation), and fits at least {ex.SINE_PERIODS} "
+             f'whole periods and {ex.SINE_FIT:g} s after it. The chirp is fitted the same way '
+             f'over each of its cycles after {ex.SETTLE:g} s, each at its mean frequency '
+             '(one cycle over its duration); the chirp columns are those points interpolated '
+             '(in log frequency) at the sine frequencies, a dash outside them. -3 dB '
+             'bandwidth: the lowest frequency where the ratio falls below 1/sqrt 2, '
+             'interpolated between the points about it. The loop saturates and the wire is '
+             'hysteretic: these are describing functions at this amplitude, not a transfer '
+             'function.', '']
+    if duration is not None:
+        lines += [f'Shortened runs (--duration {duration:g} s): a sine whose transient and '
+                  f'{ex.SINE_PERIODS} periods do not fit, and the chirp unless all of it fits, '
+                  'were not run ("not run").', '']
+    shifts: dict[str, list[tuple[str, float, float]]] = {}
+    history: list[str] = []
+    relay: dict[tuple[str, str], float] = {}
+    not_following = False
+    for prof in _profiles(_of(results, 'frequency')):
+        lines += [f'### Profile `{prof}`', '']
+        for tag, (sines, chirp) in _frequency_runs(results, prof).items():
+            example = sines[0] if sines else chirp
+            if example is None:
+                continue
+            shape = ex.reference_shape(example.spec)
+            lines += [f'Rig {tag} ({Path(example.spec.rig).stem}), {shape.amplitude * 1e3:g} mm '
+                      f'around {shape.offset * 1e3:g} mm:', '',
+                      '| frequency Hz | sine: ratio | dB | phase lag deg | mean shift mm | '
+                      'distortion % | saturated % | chirp: ratio | dB | phase lag deg |',
+                      '|---|---|---|---|---|---|---|---|---|---|']
+            by_frequency = {r.spec.frequency: r for r in sines}
+            chirp_points = chirp.response if chirp else []
+            for f in ex.FREQUENCIES:
+                run = by_frequency.get(f)
+                if run is None or not run.response:
+                    sine = f'{"not run" if run is None else "too short"} | – | – | – | – | –'
+                else:
+                    q = run.response[0]
+                    sine = (f'{q.amplitude_ratio:.3f}{_mark(q)} | {q.decibels:.1f} | '
+                            f'{q.phase_lag_deg:.1f} | {q.mean_shift_m * 1e3:+.3f} | '
+                            f'{100 * q.distortion:.0f} | {100 * run.saturated_share:.0f}')
+                    not_following = not_following or bool(_mark(q))
+                    if not _mark(q):
+                        shifts.setdefault(tag, []).append(
+                            (prof, f, q.mean_shift_m / shape.amplitude))
+                        if run.saturated_share >= 0.9:
+                            relay.setdefault((prof, tag), f)
+                point = analysis.interpolate(chirp_points, f)
+                if chirp is None:
+                    swept = 'not run | – | –'
+                elif point is None:
+                    swept = '– | – | –'
+                else:
+                    ratio, lag = point
+                    mark = _mark(_nearest(chirp_points, f))
+                    not_following = not_following or bool(mark)
+                    swept = f'{ratio:.3f}{mark} | {20 * math.log10(ratio):.1f} | {lag:.1f}'
+                lines.append(f'| {f:g} | {sine} | {swept} |')
+            span = (f' (its points from {chirp_points[0].frequency_hz:.3g} to '
+                    f'{chirp_points[-1].frequency_hz:.3g} Hz, one per cycle)'
+                    if chirp_points else '')
+            lines += ['', f'-3 dB bandwidth: sine {_band(_points(sines))}; chirp '
+                          f'{_band(chirp_points) if chirp else "not run"}{span}.', '']
+            if chirp is not None:
+                history += _history(tag, prof, chirp, by_frequency)
+    if not_following:
+        lines += [f'\\* The output does not follow the reference there (distortion over '
+                  f'{100 * ex.NOT_FOLLOWING:.0f} %: the loop is pinned at a limit or cycles, '
+                  'as in the robustness grid): ratio and lag mean little.', '']
+    if relay:
+        lines += ['The command is at a limit in 90 % of the samples or more from '
+                  + ', '.join(f'{f:g} Hz up on rig {tag} (`{prof}`)'
+                              for (prof, tag), f in relay.items())
+                  + ' (the lowest such sine): the loop acts as a relay, the command switching '
+                  'between its limits, and the ratio is what the '
+                  "wire's heating and cooling rates allow over this amplitude. That bandwidth is "
+                  "the actuator's at this amplitude, not the controller's; a rate-limited "
+                  'actuator passes higher frequencies at smaller amplitudes.', '']
+    lines += _asymmetry(shifts)
+    if history:
+        lines += ['At the end frequency, the chirp run (its last cycles, after the sweep) and '
+                  'the sine run differ: ' + '; '.join(history) + '. The sine run starts '
+                  'there from rest; the chirp arrives with the identifier adapted along the '
+                  'sweep (weights apart: the norm of their difference over the larger norm). '
+                  'An adaptive loop has no single frequency response: it depends on what came '
+                  'before.', '']
+    return lines
+
+
+def _history(tag: str, prof: str, chirp: ex.Result,
+             sines: dict[float | None, ex.Result]) -> list[str]:
+    """Compare the chirp's cycles at its end frequency with the sine run there, if they differ."""
+    end = ex.reference_shape(chirp.spec).end_frequency
+    tail = [q for q in chirp.response if abs(q.frequency_hz / end - 1.0) < 1e-6]
+    sine = sines.get(end)
+    if not tail or sine is None or not sine.response:
+        return []
+    q = sine.response[0]
+    ratio = float(np.mean([p.amplitude_ratio for p in tail]))
+    lag = float(np.mean([p.phase_lag_deg for p in tail]))
+    if _mark(q) or any(_mark(p) for p in tail) or abs(ratio / q.amplitude_ratio - 1.0) < 0.05:
+        return []
+    weights = np.array(chirp.final_weights), np.array(sine.final_weights)
+    change = (float(np.linalg.norm(weights[0] - weights[1])
+                    / max(np.linalg.norm(weights[0]), np.linalg.norm(weights[1])))
+              if weights[0].shape == weights[1].shape and weights[0].any() else math.nan)
+    return [f'rig {tag} `{prof}` at {end:g} Hz: ratio {ratio:.3f} and lag {lag:.1f} deg '
+            f'against {q.amplitude_ratio:.3f} and {q.phase_lag_deg:.1f} deg (final weights '
+            f'{fmt(100 * change, 0)} % apart)']
+
+
+def _asymmetry(shifts: dict[str, list[tuple[str, float, float]]]) -> list[str]:
+    """Say what the mean shift shows: a wire that heats faster than it cools, if it does."""
+    def largest(tag: str) -> tuple[str, float, float] | None:
+        values = shifts.get(tag, [])
+        return max(values, key=lambda v: v[2]) if values else None
+
+    a, b = largest('A'), largest('B')
+    if a is None or a[2] < 0.1:  # under a tenth of the amplitude: nothing to say
+        return []
+    text = (f"On rig A the output's mean rises above the reference's as the frequency grows, "
+            f'by up to {100 * a[2]:.0f} % of the amplitude ({a[1]:g} Hz, `{a[0]}`): the wire '
+            'heats at the supply limit faster than it cools in air, so it follows the rises '
+            'and falls behind on the falls, and the fundamental shrinks as the cooling '
+            'limits it')
+    if b is not None:
+        text += (f'; on rig B, whose second wire pulls the first back, the largest shift is '
+                 f'{100 * b[2]:.0f} % of its amplitude')
+    return [text + '.', '']
+
+
+def _bode(results: Sequence[ex.Result], prof: str, path: Path) -> bool:
+    """Draw the frequency experiment's figure of a profile; return whether there was one."""
+    import matplotlib.pyplot as plt  # the backend chosen by _figures
+    by = _frequency_runs(results, prof)
+    if not any(_points(sines) or (chirp and chirp.response) for sines, chirp in by.values()):
+        return False
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure, (magnitude, phase) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    shown: list[analysis.Response] = []  # the points that follow: the axes are theirs
+    for (tag, (sines, chirp)), colour in zip(by.items(), ('tab:blue', 'tab:orange')):
+        good = [not _mark(q) for q in chirp.response] if chirp else []
+        if chirp and any(good):  # a gap where the output does not follow
+            f = [q.frequency_hz for q in chirp.response]
+            magnitude.plot(f, [q.decibels if g else math.nan
+                               for q, g in zip(chirp.response, good)], '-', color=colour,
+                           lw=1.0, label=f'rig {tag}, chirp')
+            phase.plot(f, [q.phase_lag_deg if g else math.nan
+                           for q, g in zip(chirp.response, good)], '-', color=colour, lw=1.0)
+            shown += [q for q, g in zip(chirp.response, good) if g]
+        for following in (True, False):
+            points = [q for q in _points(sines) if (not _mark(q)) == following]
+            if not points:
+                continue
+            f = [q.frequency_hz for q in points]
+            marker = 'o' if following else 'x'
+            magnitude.plot(f, [q.decibels for q in points], marker, color=colour, ms=6,
+                           mfc='none', label=f'rig {tag}, sine' + (
+                               '' if following else ' (not following)'))
+            phase.plot(f, [q.phase_lag_deg for q in points], marker, color=colour, ms=6,
+                       mfc='none')
+            shown += points if following else []
+    magnitude.axhline(20 * math.log10(analysis.HALF_POWER), color='k', ls='--', lw=0.7,
+                      label='-3 dB')
+    if shown:  # points that do not follow (a ratio of -100 dB, any lag) would squash the rest
+        low = min(q.decibels for q in shown)
+        high = max(q.decibels for q in shown)
+        magnitude.set_ylim(max(low, -40.0) - 2.0, max(high, 0.0) + 2.0)
+        lags = [q.phase_lag_deg for q in shown]
+        phase.set_ylim(min(min(lags), 0.0) - 10.0, max(lags) + 10.0)
+    magnitude.set(xscale='log', ylabel='amplitude ratio (dB)',
+                  title=f'Closed-loop frequency response, profile {prof}')
+    magnitude.legend(fontsize=8, loc='lower left')
+    phase.set(xscale='log', xlabel='frequency (Hz)', ylabel='phase lag (deg)')
+    for axis in (magnitude, phase):
+        axis.grid(alpha=0.3, which='both')
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+    return True
+
+
 def _figures(results: list[ex.Result], folder: Path) -> dict[str, Path]:
     import matplotlib
     matplotlib.use('Agg')
@@ -300,6 +548,8 @@ def _figures(results: list[ex.Result], folder: Path) -> dict[str, Path]:
             figure.savefig(path, dpi=100)
             plt.close(figure)
             written[f'{prof}/{name}'] = path
+        if _bode(results, prof, out / FREQUENCY_FIGURE):
+            written[f'{prof}/{FREQUENCY_FIGURE}'] = out / FREQUENCY_FIGURE
     return written
 
 
@@ -336,6 +586,10 @@ def write_report(path: Path, results: list[ex.Result], elapsed: float,
     protocol = (f'{duration:g} s of the variable step protocol (shortened)' if duration else
                 'the variable step protocol (sim/references/variable_steps.yaml, 8 steps of '
                 '30 s, 240 s)')
+    tracking = len(_of(results, 'frequency'))
+    if tracking:
+        protocol += (f' (of which {tracking}, for the frequency response, follow sines and a '
+                     'chirp instead)')
     lines = ["# Results: the paper's experiments on the simulated rigs", '',
              f'Written by `sweep` on {date.today():%Y-%m-%d}: {len(results)} runs of '
              f'{protocol}, at 1 kHz, offline with the same core code as the nodes, in '
@@ -375,6 +629,7 @@ def write_report(path: Path, results: list[ex.Result], elapsed: float,
         'Rig A, N = 5, robust, the protocol with steps of 30 s and stretched to 90 s: if the '
         'error left at the end of the steps were an offset, longer steps would not shrink it.',
         ''] + _tail_steps(_of(results, 'tail')))
+    lines += _frequency(results, duration)
     lines += _simple(results, 'check', 'Check runs (test_results.py reruns them)')
     if figures:
         lines += ['## Figures', '']

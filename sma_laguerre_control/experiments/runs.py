@@ -9,6 +9,12 @@ saturation and of sign violations) and decimated signals for the plots.
 
 Unstable (the paper's "n.a."): more than half of the steps do not settle, or MSSE > 50 %:
 with saturation the loop cannot diverge, it is pinned at a limit or cycles instead.
+
+A sine or a chirp reference has no steps: such a run has no step criteria (NaN) and its
+frequency response instead (``Result.response``, ``analysis.frequency``), fitted after a
+settling transient (``settle_time``). Unstable, then: at more than half of its points, what
+the fit leaves of the output exceeds the fundamental (``NOT_FOLLOWING``): pinned at a limit or
+cycling, it does not follow the reference.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from ..core.control import LawStatus, PIController, SATURATED, status_share
 from ..core.loop import ClosedLoop, LoopSettings, profile
 from ..plant import MeasuredPlant, SingleWire
 from ..scenario.disturbances import load_disturbances
-from ..scenario.references import load_reference
+from ..scenario.references import load_reference, ReferenceProfile
 from ..scenario.rigs import load_rig, Rig
 
 DT = 1e-3
@@ -40,6 +46,44 @@ PAPER_TABLE2 = {
     (3, 0.0): (0.7, 5.3, 0.0, 0.5),
 }
 """The paper's Table 2: (Hp, r) -> (MO %, MST s, MSSE %, MOS %), None for n.a."""
+FREQUENCIES = (0.01, 0.02, 0.05, 0.1, 0.15, 0.2)
+"""
+The sine runs of the frequency experiment, Hz (issue 12: 0.01 to 0.2 Hz).
+
+0.15 Hz because the ratio falls from about 1 at 0.1 Hz to under 0.5 at 0.2 Hz on both rigs.
+"""
+CHIRP_TAIL = 2
+"""Cycles a chirp run goes on at its end frequency after the sweep: points at that frequency."""
+NOT_FOLLOWING = 1.0
+"""The distortion (``analysis.Response``) above which the output does not follow a sine."""
+SETTLE = 20.0
+"""
+The least transient left out of a sine's or a chirp's fit, s.
+
+A run starts from rest (rig A at 0 mm) with the reference at its offset: the wire heats to
+mid-stroke and the identifier adapts in its first seconds (the steps settle in 2 to 8 s, their
+settling times in docs/results.md); 20 s leaves that out with a margin. A sine leaves out at
+least one period (``settle_time``).
+"""
+SINE_PERIODS = 3
+"""The least whole periods a sine run fits after its transient."""
+SINE_FIT = 60.0
+"""The least time a sine run fits after its transient, s (more periods where they are short)."""
+
+
+def settle_time(frequency: float) -> float:
+    """Return the transient a sine run at ``frequency`` Hz leaves out: one period, >= SETTLE."""
+    return max(1.0 / frequency, SETTLE)
+
+
+def sine_duration(frequency: float) -> float:
+    """
+    Return the length of a sine run at ``frequency`` Hz, s.
+
+    Its transient, then max(SINE_PERIODS, the periods in SINE_FIT s) whole periods.
+    """
+    periods = max(SINE_PERIODS, math.ceil(SINE_FIT * frequency - 1e-9))
+    return settle_time(frequency) + periods / frequency
 
 
 @dataclass
@@ -65,6 +109,8 @@ class Spec:
     """The reference profile in sim/references (or a path)."""
     step_duration: float | None = None
     """Stretch a steps profile to this many seconds per step (None: the profile's)."""
+    frequency: float | None = None
+    """Run a sine profile at this frequency, Hz (None: the profile's period); a sine only."""
     scale: float = 1.0
     offset: float = 0.0
     duration: float | None = None
@@ -125,6 +171,11 @@ class Result:
     """Samples the sample guard found bad (0 on a clean sensor: the guard changed nothing)."""
     outliers: int = 0
     """Identifier updates skipped for an a-priori error beyond ``error_bound``."""
+    response: list[analysis.Response] = field(default_factory=list)
+    """
+    A sine or a chirp run's frequency response (``frequency_response``): one point for a sine,
+    one per cycle for a chirp; none for steps, or for a sine too short to fit one period.
+    """
 
     def entry(self) -> dict[str, Any]:
         """
@@ -149,7 +200,8 @@ class Result:
                 'profile': s.profile if s.controller != 'pi' else None, 'seed': s.seed,
                 'projections': self.projections, 'variant': s.variant or None,
                 'step_duration': s.step_duration, 'guarded_samples': self.guarded_samples,
-                'outliers': self.outliers,
+                'outliers': self.outliers, 'reference': s.reference, 'frequency': s.frequency,
+                'response': [q.as_dict() for q in self.response],
                 **(self.chatter.as_dict() if self.chatter else {})}
 
 
@@ -174,14 +226,48 @@ def make_plant(spec: Spec, rig: Rig | None = None):
     return plant
 
 
-def reference_of(spec: Spec) -> np.ndarray:
-    """Return the reference per sample of a run."""
+def reference_shape(spec: Spec) -> ReferenceProfile:
+    """Return the reference profile of a run: scaled, shifted, stretched or at its frequency."""
     shape = load_reference(spec.reference).scaled(spec.scale, spec.offset)
     if spec.step_duration is not None and shape.profile == 'steps':
         shape.step_duration = float(spec.step_duration)
+    if spec.frequency is not None:
+        if shape.profile != 'sine':
+            raise ValueError(f'Spec.frequency is for a sine profile; {spec.reference!r} is a '
+                             f'{shape.profile} profile')
+        if not (math.isfinite(spec.frequency) and spec.frequency > 0.0):
+            raise ValueError(f'Spec.frequency must be > 0 Hz, got {spec.frequency!r}')
+        shape.period = 1.0 / spec.frequency
+    return shape
+
+
+def reference_of(spec: Spec, shape: ReferenceProfile | None = None) -> np.ndarray:
+    """Return the reference per sample of a run (``shape``: its ``reference_shape``)."""
+    shape = shape or reference_shape(spec)
     duration = spec.duration or shape.duration
     t = np.arange(int(round(duration / DT))) * DT
     return np.array([shape.value(x) for x in t])
+
+
+def frequency_response(shape: ReferenceProfile, time: np.ndarray, reference: np.ndarray,
+                       output: np.ndarray) -> list[analysis.Response]:
+    """
+    Return a sine or a chirp run's frequency response (``analysis.frequency``).
+
+    A sine: one point, over the whole periods after ``settle_time`` (none if not one fits). A
+    chirp: one point per cycle after SETTLE, at the phase of sample k at k DT (as
+    ``reference_of`` samples the profile).
+    """
+    if shape.profile == 'sine':
+        frequency = shape.frequency(0.0)
+        settle = settle_time(frequency)
+        if time.shape[0] * DT < settle + 1.0 / frequency:
+            return []
+        return [analysis.sine_response(time, reference, output, frequency, settle)]
+    if shape.profile == 'chirp':
+        phase = np.array([shape.phase(k * DT) for k in range(reference.shape[0])])
+        return analysis.chirp_response(time, reference, output, phase, SETTLE)
+    return []
 
 
 def run_pi(plant, reference: np.ndarray, pi: PIController) -> dict[str, np.ndarray]:
@@ -225,7 +311,8 @@ def run(spec: Spec) -> Result:
     """Run one experiment and return its result."""
     import time as clock
     start = clock.perf_counter()
-    reference = reference_of(spec)
+    shape = reference_shape(spec)
+    reference = reference_of(spec, shape)
     rig = load_rig(spec.rig)
     plant = make_plant(spec, rig)
     settings = spec.loop_settings(rig)
@@ -250,9 +337,15 @@ def run(spec: Spec) -> Result:
         weights = result.weights
         time = result.time
         error_variance = float(np.var(result.prediction_error[int(1.0 / DT):]))
-    rows = analysis.steps(time, reference, signals['output'])
-    m = analysis.means(rows)
-    unstable = m.unsettled > len(rows) / 2 or m.MSSE > 50.0
+    response: list[analysis.Response] = []
+    if shape.profile == 'steps':
+        rows = analysis.steps(time, reference, signals['output'])
+        m = analysis.means(rows)
+        unstable = m.unsettled > len(rows) / 2 or m.MSSE > 50.0
+    else:  # no steps: every sample would be one
+        rows, m = [], analysis.Means(math.nan, math.nan, math.nan, math.nan, 0)
+        response = frequency_response(shape, time, reference, signals['output'])
+        unstable = sum(q.distortion > NOT_FOLLOWING for q in response) > len(response) / 2
     status = signals['status']
     saturated = status_share(status, SATURATED)
     violated = status_share(status, LawStatus.SIGN_VIOLATED)
@@ -268,7 +361,7 @@ def run(spec: Spec) -> Result:
     return Result(spec, settings, rows, m, unstable, saturated, violated, error_variance, peak,
                   burst, [float(c) for c in weights[-1]] if weights.size else [],
                   clock.perf_counter() - start, resets, kept, chatter, projections, guarded,
-                  outliers)
+                  outliers, response)
 
 
 def pi_tuning(rig: str = 'single_wire') -> tuple[float, float, dict[str, float]]:

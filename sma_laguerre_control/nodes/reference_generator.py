@@ -14,10 +14,10 @@ carries no time, so whether a change published on sample k reaches the controlle
 after sample k + 1 is up to the scheduler; with the stamp, the controller waits for the
 reference of each sample, and a lockstep run is the same every time.
 
-Profiles: ``variable_steps`` (the paper-style protocol, default), ``sine``, any file of
-sim/references or a path; or a list of steps given as ``levels`` with ``step_duration``.
-``scale`` and ``offset`` adapt a protocol to a rig (rig B: scaled and shifted so that both
-wires work).
+Profiles: ``variable_steps`` (the paper-style protocol, default), ``sine``, ``chirp`` (a
+logarithmic sweep, 0.01 to 0.2 Hz), any file of sim/references or a path; or a list of steps
+given as ``levels`` with ``step_duration``. ``scale`` and ``offset`` adapt a protocol to a rig
+(rig B: scaled and shifted so that both wires work).
 """
 
 from __future__ import annotations

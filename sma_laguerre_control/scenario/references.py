@@ -8,58 +8,115 @@ from typing import Any
 
 from .files import checked_number, read_document, ScenarioError, Spec
 
+PROFILES = ('steps', 'sine', 'chirp')
+"""The kinds of reference profile."""
+_CHOICES = 'steps, sine or chirp'
+
 
 class ReferenceProfile:
     """
-    A reference over time: steps (levels, each for step_duration s) or a sine.
+    A reference over time: steps (levels, each for step_duration s), a sine or a chirp.
 
     ``value(t)`` is the reference at t seconds after the start (the last step holds after the
     end). ``scale`` and ``offset`` adapt a protocol to a rig: value = scale * profile + offset.
+
+    A sine and a chirp are ``offset + amplitude * sin(phase(t))``. The sine's phase is
+    2 pi t / period. The chirp is a logarithmic sweep from ``start_frequency`` f0 to
+    ``end_frequency`` f1 (Hz) over ``sweep_duration`` T (s): with k = f1 / f0, its frequency
+    is f(t) = f0 k^(t / T) and its phase the integral of 2 pi f,
+
+        phase(t) = 2 pi f0 T (k^(t / T) - 1) / ln k    for 0 <= t <= T,
+
+    continued at f0 before 0 (2 pi f0 t) and at f1 after T (phase(T) + 2 pi f1 (t - T)): the
+    value, its phase and its frequency are continuous; each octave takes the same time.
     """
 
     def __init__(self, profile: str, *, levels: list[float] | None = None,
                  step_duration: float = 0.0, amplitude: float = 0.0, offset: float = 0.0,
-                 period: float = 1.0, name: str = '') -> None:
-        if profile not in ('steps', 'sine'):
-            raise ScenarioError(f'reference profile must be steps or sine, got {profile!r}')
+                 period: float = 1.0, start_frequency: float = 0.0, end_frequency: float = 0.0,
+                 sweep_duration: float = 0.0, name: str = '') -> None:
+        if profile not in PROFILES:
+            raise ScenarioError(f'reference profile must be {_CHOICES}, got {profile!r}')
         if profile == 'steps' and (not levels or not step_duration > 0.0):
             raise ScenarioError('a steps profile needs levels and step_duration > 0')
         if profile == 'sine' and not period > 0.0:
             raise ScenarioError('a sine profile needs period > 0')
+        if profile == 'chirp':
+            if not (start_frequency > 0.0 and end_frequency > 0.0 and sweep_duration > 0.0):
+                raise ScenarioError('a chirp profile needs start_frequency > 0, '
+                                    'end_frequency > 0 and sweep_duration > 0')
+            if start_frequency == end_frequency:
+                raise ScenarioError('a chirp needs start_frequency != end_frequency (at one '
+                                    'frequency it is a sine profile)')
         self.profile = profile
         self.levels = [float(v) for v in levels or ()]
         self.step_duration = float(step_duration)
         self.amplitude = float(amplitude)
         self.offset = float(offset)
         self.period = float(period)
+        self.start_frequency = float(start_frequency)
+        self.end_frequency = float(end_frequency)
+        self.sweep_duration = float(sweep_duration)
         self.name = name
 
     @property
     def duration(self) -> float:
-        """Return the protocol's length, s (a sine: one period)."""
+        """Return the protocol's length, s (a sine: one period; a chirp: its sweep)."""
         if self.profile == 'steps':
             return self.step_duration * len(self.levels)
+        if self.profile == 'chirp':
+            return self.sweep_duration
         return self.period
+
+    def frequency(self, t: float) -> float:
+        """Return the frequency of a sine or a chirp at time t, Hz."""
+        if self.profile == 'sine':
+            return 1.0 / self.period
+        if self.profile == 'chirp':
+            f0, f1, sweep = self.start_frequency, self.end_frequency, self.sweep_duration
+            return f0 * math.pow(f1 / f0, min(max(t, 0.0), sweep) / sweep)
+        raise ValueError('a steps profile has no frequency')
+
+    def phase(self, t: float) -> float:
+        """Return the phase of a sine or a chirp at time t, rad (the class docstring)."""
+        if self.profile == 'sine':
+            return 2.0 * math.pi * t / self.period
+        if self.profile == 'chirp':
+            f0, f1, sweep = self.start_frequency, self.end_frequency, self.sweep_duration
+            if t < 0.0:
+                return 2.0 * math.pi * f0 * t
+            k = f1 / f0
+            within = min(t, sweep)
+            swept = 2.0 * math.pi * f0 * sweep * (math.pow(k, within / sweep) - 1.0) / math.log(k)
+            return swept + 2.0 * math.pi * f1 * (t - within)
+        raise ValueError('a steps profile has no phase')
 
     def value(self, t: float) -> float:
         """Return the reference at time t, m."""
         if self.profile == 'steps':
             index = int(t // self.step_duration) if t > 0.0 else 0
             return self.levels[min(index, len(self.levels) - 1)]
-        return self.offset + self.amplitude * math.sin(2.0 * math.pi * t / self.period)
+        return self.offset + self.amplitude * math.sin(self.phase(t))
 
     def scaled(self, scale: float, offset: float) -> 'ReferenceProfile':
         """Return the profile scaled and shifted: scale * value + offset."""
         return ReferenceProfile(
             self.profile, levels=[scale * v + offset for v in self.levels],
             step_duration=self.step_duration, amplitude=scale * self.amplitude,
-            offset=scale * self.offset + offset, period=self.period, name=self.name)
+            offset=scale * self.offset + offset, period=self.period,
+            start_frequency=self.start_frequency, end_frequency=self.end_frequency,
+            sweep_duration=self.sweep_duration, name=self.name)
 
 
+_FREQUENCY = Spec('Hz', 1e-4, 100.0)
+"""A sine's or a chirp's frequency: up to 100 Hz, a tenth of the loop's 1 kHz sample rate."""
 _REFERENCE_KEYS = {
     'steps': {'step_duration': Spec('s', 1e-3, 1e5)},
     'sine': {'amplitude': Spec('m', 0.0, 0.1), 'offset': Spec('m', -0.1, 0.1),
              'period': Spec('s', 1e-3, 1e5)},
+    'chirp': {'amplitude': Spec('m', 0.0, 0.1), 'offset': Spec('m', -0.1, 0.1),
+              'start_frequency': _FREQUENCY, 'end_frequency': _FREQUENCY,
+              'sweep_duration': Spec('s', 1e-3, 1e5)},
 }
 
 
@@ -69,7 +126,7 @@ def load_reference(name: str | os.PathLike[str],
     path, document = read_document(name, 'references', 'reference', sim)
     profile = document.get('profile')
     if profile not in _REFERENCE_KEYS:
-        raise ScenarioError(f'{path}: profile must be steps or sine, got {profile!r}')
+        raise ScenarioError(f'{path}: profile must be {_CHOICES}, got {profile!r}')
     allowed = {'kind', 'description', 'source', 'profile', *_REFERENCE_KEYS[profile]}
     if profile == 'steps':
         allowed.add('levels')
@@ -87,4 +144,8 @@ def load_reference(name: str | os.PathLike[str],
             raise ScenarioError(f'{path}: levels must be a non-empty list of metres')
         values['levels'] = [checked_number(path, f'levels[{i}]', v, Spec('m', -0.1, 0.1))
                             for i, v in enumerate(levels)]
+    if profile == 'chirp' and values['start_frequency'] == values['end_frequency']:
+        raise ScenarioError(f'{path}: start_frequency and end_frequency are both '
+                            f'{values["start_frequency"]:g} Hz: a chirp sweeps between two '
+                            'frequencies (at one, use a sine profile)')
     return ReferenceProfile(profile, name=path.stem, **values)
