@@ -109,3 +109,50 @@ def test_chatter_counts_switches_between_the_limits_and_the_spread():
     assert c.command_std == pytest.approx(0.0)
     with pytest.raises(ValueError, match='equal length'):
         analysis.chatter(time, reference[:10], bang, 0.0, 3.0)
+
+
+def weights_only(weights):
+    """Return BagSignals holding only weights, one message per ms."""
+    time = np.arange(weights.shape[0]) * DT
+    zeros = np.zeros(time.size)
+    return analysis.BagSignals(time, zeros, zeros, None, None, None, time, weights, {}, [])
+
+
+@pytest.mark.parametrize('name', ['robust', 'paper'])
+def test_the_sign_condition_is_the_laws(name):
+    """The figure's sign condition: 1 at the prior model, the law's SIGN_VIOLATED below 0."""
+    from sma_laguerre_control.cli.analyze import sign_margins
+    from sma_laguerre_control.core.control import LawStatus
+    from sma_laguerre_control.core.loop import make_law, make_model, prior_weights, profile
+    settings = profile(name)
+    prior = prior_weights(settings, DT)
+    rng = np.random.default_rng(3)
+    weights = np.vstack([prior, -prior, 2.0 * prior,
+                         rng.normal(0.0, np.abs(prior).max(), (200, prior.size))])
+    margins = sign_margins(weights_only(weights), settings, DT)
+    assert margins.phi[:3] == pytest.approx([1.0, -1.0, 2.0])
+    assert margins.static_gain[:3] == pytest.approx([1.0, -1.0, 2.0])
+    assert margins.floors == pytest.approx((0.01, 0.1) if name == 'robust' else ())  # paper: none
+    law = make_law(settings, make_model(settings, DT))
+    flagged = []
+    for w in weights:
+        law.compute(0.0, 0.0, np.zeros(prior.size), w)
+        flagged.append(bool(law.status & LawStatus.SIGN_VIOLATED))
+    assert flagged == list(~(margins.phi > 0.0))
+    assert 0 < sum(flagged) < len(flagged)  # both sides are in the test
+    assert margins.violated_share == pytest.approx(np.mean(flagged))
+    assert sign_margins(analysis.BagSignals(np.zeros(2), np.zeros(2), np.zeros(2), None, None,
+                                            None, None, None, {}, []), settings, DT) is None
+
+
+def test_the_figure_of_a_run_is_written(tmp_path):
+    weights = np.tile([1.0, 2.0], (4000, 1))
+    signals = weights_only(weights)
+    margins = analysis.SignMargins(signals.time, np.linspace(-1.0, 1.0, 4000), None, (0.01,))
+    path = analysis.overview(signals, tmp_path / 'run.png', (0.0, 3.0), margins, title='run')
+    assert path == tmp_path / 'run.png' and path.stat().st_size > 10000
+    assert margins.violated_share == pytest.approx(0.5)
+    # without weights, command or reference: the panels say so, the figure is still written
+    bare = analysis.BagSignals(signals.time, np.zeros(4000), np.ones(4000), None, None, None,
+                               None, None, {}, [])
+    assert analysis.overview(bare, tmp_path / 'bare.png', (0.0, 3.0)).stat().st_size > 10000

@@ -102,13 +102,20 @@ def test_single_mcap_file_from_another_writer(tmp_path):
 def test_analyze_prints_writes_json_and_plots(tmp_path, capsys):
     write_rosbags(tmp_path / 'bag', StoragePlugin.MCAP)
     code = analyze.main([str(tmp_path / 'bag'), '--json', str(tmp_path / 'c.json'),
-                         '--plots', str(tmp_path / 'plots')])
+                         '--plots', str(tmp_path / 'plots'), '--figure', str(tmp_path / 'f.png')])
     assert code == 0
     out = capsys.readouterr().out
     assert 'missing: /voltage_command, /laguerre_weights' in out and 'means: MO' in out
+    # 1 V over 7999 periods of 1 ms on rig A's 8 ohm (wire 6.6, leads 1.4)
+    assert 'energy: 1.0 J from the applied voltage, V^2 / R, R = 8 ohm' in out
+    assert out.index('means: MO') < out.index(f'wrote {tmp_path / "f.png"}')
     report = json.loads((tmp_path / 'c.json').read_text())
     assert set(report) == {'steps', 'mean', 'chatter', 'whole_run', 'missing', 'duplicates',
-                           'refused_references'}
+                           'refused_references', 'energy'}
+    assert report['energy']['joules'] == pytest.approx(7999 * 1e-3 / 8.0)
+    assert report['energy']['source'] == 'rig resistance'
+    assert report['energy']['rig'].endswith('single_wire.yaml')
+    assert (tmp_path / 'f.png').stat().st_size > 1000
     assert set(report['whole_run']) == {'rms_error_m', 'peak_error_m', 'iae_m_s',
                                         'saturated_share'}
     assert set(report['mean']) == {'MO', 'MST', 'MSSE', 'MOS'}
@@ -400,3 +407,101 @@ def test_whole_run_figures_of_a_known_run():
     assert whole.saturated_share == 0.75
     with pytest.raises(ValueError, match='equal length'):
         analysis.whole_run(np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(3), 0.0, 3.0)
+
+
+def test_energy_of_a_known_run():
+    # 2 V on 10 ohm for 3 s: 0.4 W, 1.2 J; the first sample's effort is before the run
+    time = np.arange(3001) * DT
+    applied = np.full(time.size, 2.0)
+    applied[0] = 100.0
+    energy = analysis.electrical_energy(time, applied, 10.0)
+    assert energy.joules == pytest.approx(1.2)
+    assert (energy.source, energy.measured_share, energy.skipped) == ('rig resistance', 0.0, 0)
+    # the sign does not matter (rig B's effort is right - left); a gap's period is left out
+    applied[1::2] = -2.0
+    applied[1000] = math.nan
+    energy = analysis.electrical_energy(time, applied, 10.0)
+    assert energy.joules == pytest.approx(1.2 - 0.4 * DT) and energy.skipped == 1
+    # a measured wire resistance (V / I - R_lead) gives V I: 8.6 + 1.4 ohm is 10 ohm again
+    applied = np.full(time.size, 2.0)
+    energy = analysis.electrical_energy(time, applied, 20.0, np.full(time.size, 8.6), 1.4)
+    assert energy.joules == pytest.approx(1.2) and energy.source == 'measured current'
+    assert energy.measured_share == 1.0
+    # measured in the first half only: the rest at the rig's 20 ohm, 0.2 W
+    sensed = np.full(time.size, math.nan)
+    sensed[:1501] = 8.6  # periods 1 .. 1500
+    energy = analysis.electrical_energy(time, applied, 20.0, sensed, 1.4)
+    assert energy.joules == pytest.approx(0.4 * 1.5 + 0.2 * 1.5)
+    assert energy.source == 'mixed' and energy.measured_share == pytest.approx(0.5)
+    # no measurement while no voltage is applied (no current): still all measured
+    applied[:1501] = 0.0  # periods 1 .. 1500 at 0 V, 1501 .. 3000 at 2 V
+    sensed = np.full(time.size, 8.6)
+    sensed[:1501] = math.nan
+    energy = analysis.electrical_energy(time, applied, 20.0, sensed, 1.4)
+    assert energy.source == 'measured current' and energy.joules == pytest.approx(0.4 * 1.5)
+    for args, message in (((time, applied, 0.0), 'resistance must be finite and > 0'),
+                          ((time, applied, math.inf), 'resistance must be finite and > 0'),
+                          ((time, applied[:5], 8.0), 'equal length'),
+                          ((time, applied, 8.0, sensed[:5]), 'one value per sample'),
+                          ((time, applied, 8.0, sensed, -1.0), 'lead resistance')):
+        with pytest.raises(ValueError, match=message):
+            analysis.electrical_energy(*args)
+
+
+def self_sensing(ns, resistance):
+    """Return a self_sensing JointState as the plant publishes it: effort = R."""
+    message = joint_state(ns, 0.002)
+    message.effort = np.array([resistance])
+    return message
+
+
+def test_energy_from_the_measured_current_of_self_sensing(tmp_path, capsys):
+    items = []
+    for topic, kind, ns, message in messages():  # joint_states effort: 1 V
+        items.append((topic, kind, ns, message))
+        if topic == '/joint_states' and ns < 4_000_000_000:  # measured for 4 s of 8
+            items.append(('/self_sensing', kind, ns + 5, self_sensing(ns, 3.6)))
+    write_bag(tmp_path / 'bag', items)
+    bag = analysis.read_bag(tmp_path / 'bag')
+    assert bag.wire_resistance is not None
+    assert np.all(bag.wire_resistance[:4000] == 3.6)
+    assert np.all(np.isnan(bag.wire_resistance[4000:]))
+    out = tmp_path / 'c.json'
+    assert analyze.main([str(tmp_path / 'bag'), '--json', str(out)]) == 0
+    energy = json.loads(out.read_text())['energy']
+    # 3.6 + 1.4 = 5 ohm for periods 1..3999, then rig A's 8 ohm for 4000..7999
+    assert energy['joules'] == pytest.approx(3999 * 1e-3 / 5.0 + 4000 * 1e-3 / 8.0)
+    assert energy['source'] == 'mixed'
+    assert 'V I where self_sensing measured it (50.0 % of the powered periods)' in (
+        capsys.readouterr().out)
+    # without the topic: no resistance in the signals, the rig's
+    write_rosbags(tmp_path / 'plain', StoragePlugin.MCAP)
+    assert analysis.read_bag(tmp_path / 'plain').wire_resistance is None
+
+
+def test_the_rig_of_the_energy_is_checked(tmp_path, capsys):
+    write_rosbags(tmp_path / 'bag', StoragePlugin.MCAP)
+    bag = str(tmp_path / 'bag')
+    (tmp_path / 'foreign.yaml').write_text('kind: spring\n')
+    for rig, message in (('nope', 'sim/rigs/nope.yaml: cannot read: No such file'),
+                         (str(tmp_path / 'none.yaml'), 'none.yaml: cannot read'),
+                         (str(tmp_path / 'foreign.yaml'), 'kind must be one of')):
+        assert analyze.main([bag, '--rig', rig]) == 2
+        err = one_line_error(capsys)
+        assert err.startswith('analyze: --rig: ') and message in err, err
+    assert analyze.main([bag, '--rig', 'antagonistic']) == 0  # rig B's wires: 8 ohm too
+    assert 'R = 8 ohm (antagonistic: the cold wire 6.6 plus 1.4 of leads)' in (
+        capsys.readouterr().out)
+
+
+def test_the_figure_has_the_sign_condition_of_the_weights(tmp_path, capsys):
+    write_bag(tmp_path / 'bag', epoch_run(0))  # weights [k, -k]: N = 2
+    figure = tmp_path / 'run.png'
+    assert analyze.main([str(tmp_path / 'bag'), '--figure', str(figure),
+                         '--static-gain', '0.00054']) == 0
+    captured = capsys.readouterr()
+    assert f'wrote {figure} (output and reference, command, weights, sign condition 45)' in (
+        captured.out)
+    assert 'no sign condition' not in captured.err and figure.stat().st_size > 10000
+    args = analyze.parse_args([str(tmp_path / 'bag'), '--static-gain', '0.00054'])
+    assert analyze.model_settings(args, 2).static_gain == 0.00054

@@ -3,22 +3,34 @@ Judging a run: the paper's criteria, bags read back, damaged bags recovered (ROS
 
 ``criteria``
     Per-step overshoot, settling time, steady-state error, oscillation (``steps``, ``means``)
-    and command chatter; ``whole_run``: RMS, peak and integrated error, saturated share.
+    and command chatter; ``whole_run``: RMS, peak and integrated error, saturated share;
+    ``electrical_energy``: the energy put into the wire, J.
 ``bags``
     ``read_bag``: a rosbag2 bag (mcap or sqlite3) as aligned arrays (``BagSignals``);
     ``write_csv``: those signals per sample as CSV.
+``frequency``
+    Amplitude ratio and phase lag from a sine or a chirp reference (``sine_response``,
+    ``chirp_response``) and the -3 dB ``bandwidth``.
+``figure``
+    ``overview``: one figure of a run (output and reference, command, weights, sign condition).
 ``reindex``
     ``recover``: a bag whose recorder died, made whole again.
 
-The names of ``criteria`` and ``bags`` are re-exported here (``analysis.read_bag``).
+The names of ``criteria``, ``bags``, ``frequency`` and ``figure`` are re-exported here
+(``analysis.read_bag``).
 """
 
 from .bags import (
     BagError, BagSignals, EXPECTED_TYPES, read_bag, REFERENCE_RANGE, topic_name, write_csv)
 from .criteria import (
-    Chatter, chatter, json_safe, Means, means, moving_average, Step, steps, table, whole_run,
-    WholeRun)
+    Chatter, chatter, electrical_energy, Energy, json_safe, Means, means, moving_average, Step,
+    steps, table, whole_run, WholeRun)
+from .figure import overview, SignMargins
+from .frequency import (
+    bandwidth, chirp_response, fit_window, HALF_POWER, interpolate, Response, sine_response)
 
-__all__ = ['BagError', 'BagSignals', 'chatter', 'Chatter', 'EXPECTED_TYPES', 'json_safe',
-           'means', 'Means', 'moving_average', 'read_bag', 'REFERENCE_RANGE', 'Step', 'steps',
-           'table', 'topic_name', 'whole_run', 'WholeRun', 'write_csv']
+__all__ = ['BagError', 'BagSignals', 'bandwidth', 'chatter', 'Chatter', 'chirp_response',
+           'electrical_energy', 'Energy', 'EXPECTED_TYPES', 'fit_window', 'HALF_POWER',
+           'interpolate', 'json_safe', 'means', 'Means', 'moving_average', 'overview',
+           'read_bag', 'REFERENCE_RANGE', 'Response', 'sine_response', 'SignMargins', 'Step',
+           'steps', 'table', 'topic_name', 'whole_run', 'WholeRun', 'write_csv']

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from ..contract import (
-    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, TYPES, unpack_weights,
-    WEIGHTS, WEIGHTS_OFFSET)
+    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, SELF_SENSING, stamp_nanoseconds, TYPES,
+    unpack_weights, WEIGHTS, WEIGHTS_OFFSET)
 
 
 class BagError(ValueError):
@@ -33,7 +33,8 @@ it, or not finite, is one the controller refused (see read_bag).
 
 EXPECTED_TYPES = {key: TYPES[topic] for key, topic in (
     ('measurement', MEASUREMENT), ('reference', REFERENCE), ('command', COMMAND),
-    ('weights', WEIGHTS), ('reference_stamped', REFERENCE_STAMPED))}
+    ('weights', WEIGHTS), ('reference_stamped', REFERENCE_STAMPED),
+    ('self_sensing', SELF_SENSING))}
 """The message type of each signal read (``contract.TYPES``)."""
 
 
@@ -71,6 +72,11 @@ class BagSignals:
     """References not finite or outside the accepted range, ignored as the controller does."""
     unreadable: dict[str, int] = field(default_factory=dict)
     """Messages skipped per topic: they do not deserialise, or hold no position."""
+    wire_resistance: np.ndarray | None = None
+    """
+    The wire resistance measured at each sample, ohm (self_sensing's effort: V / I - R_lead,
+    matched by stamp; NaN where none was); None: no self_sensing topic (optional).
+    """
 
 
 def topic_name(namespace: str, name: str) -> str:
@@ -105,12 +111,14 @@ def _unclosed(path: Path) -> str | None:
 def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREMENT,
              reference: str = REFERENCE, command: str = COMMAND, weights: str = WEIGHTS,
              reference_stamped: str = REFERENCE_STAMPED,
-             reference_range: tuple[float, float] = REFERENCE_RANGE) -> BagSignals:
+             reference_range: tuple[float, float] = REFERENCE_RANGE,
+             self_sensing: str = SELF_SENSING) -> BagSignals:
     """
     Read the controller's topics from a rosbag2 bag: a directory (mcap or sqlite3) or a file.
 
     Relative topic names are taken in ``namespace``. The measurement topic (JointState) is
-    required; the others are read when present and listed in ``missing`` otherwise.
+    required; the others are read when present and listed in ``missing`` otherwise (but
+    reference_stamped and self_sensing, which a graph may lack: then None in the signals).
 
     A sample published twice (a lockstep plant re-publishes one after a timeout; the weights
     and reference_stamped of a sample may repeat too) counts once: the first message of each
@@ -139,7 +147,8 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
         raise BagError(unclosed)
     names = {key: topic_name(namespace, name) for key, name in (
         ('measurement', measurement), ('reference', reference), ('command', command),
-        ('weights', weights), ('reference_stamped', reference_stamped))}
+        ('weights', weights), ('reference_stamped', reference_stamped),
+        ('self_sensing', self_sensing))}
     series: dict[str, list] = {key: [] for key in names}
     unreadable: dict[str, int] = {}
     wrong_type: dict[str, str] = {}
@@ -167,11 +176,15 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
                 key = key_of[connection.topic]
                 try:
                     m: Any = reader.deserialize(raw, connection.msgtype)
-                    if key in ('reference_stamped', 'measurement'):
+                    if key == 'self_sensing':
+                        if not len(m.effort):
+                            raise ValueError('no effort')
+                        row: tuple = (stamp_nanoseconds(m.header.stamp), float(m.effort[0]))
+                    elif key in ('reference_stamped', 'measurement'):
                         if not len(m.position):
                             raise ValueError('no position')
                         sample_ns = stamp_nanoseconds(m.header.stamp)
-                        row: tuple = (sample_ns, float(m.position[0]))
+                        row = (sample_ns, float(m.position[0]))
                         if key == 'measurement':
                             row += (float(m.effort[0]) if len(m.effort) else math.nan,)
                     elif key == 'weights':
@@ -210,7 +223,8 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
     keep = unique('measurement', ns)
     ns, values = ns[keep], values[keep]
     order = np.argsort(ns, kind='stable')
-    time = _seconds(ns[order])
+    sample_ns = ns[order]
+    time = _seconds(sample_ns)
     output, applied = values[order, 0], values[order, 1]
     low, high = reference_range
     refused = 0
@@ -256,11 +270,22 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
             keep = np.sort(np.concatenate([keep, np.flatnonzero(stamped)[
                 unique('weights', w_all[stamped, 0])]]))
         w_t, w = w_all[keep, 0], w_all[keep, 1:]
+    sensed = None
+    if series['self_sensing']:
+        sensing_ns = np.array([row[0] for row in series['self_sensing']], dtype=np.int64)
+        kept = unique('self_sensing', sensing_ns)
+        resistance = np.array([row[1] for row in series['self_sensing']], dtype=float)[kept]
+        sensing_ns = sensing_ns[kept]
+        by_stamp = np.argsort(sensing_ns, kind='stable')
+        sensing_ns, resistance = sensing_ns[by_stamp], resistance[by_stamp]
+        # each message carries the stamp of its joint_states sample: match them exactly
+        index = np.clip(np.searchsorted(sensing_ns, sample_ns), 0, sensing_ns.size - 1)
+        sensed = np.where(sensing_ns[index] == sample_ns, resistance[index], math.nan)
     missing = [names[k] + (f' ({wrong_type[k]}, not {EXPECTED_TYPES[k]})' if k in wrong_type
                            else '')
                for k in ('reference', 'command', 'weights') if not series[k]]
     return BagSignals(time, output, applied, ref, cmd_t, cmd, w_t, w, counts, missing,
-                      duplicates, refused, unreadable)
+                      duplicates, refused, unreadable, sensed)
 
 
 def write_csv(signals: BagSignals, path: str | Path) -> Path:

@@ -212,6 +212,73 @@ def whole_run(time: np.ndarray, reference: np.ndarray, output: np.ndarray,
                     saturated_share=float(np.mean(at_limit)))
 
 
+@dataclass(frozen=True)
+class Energy:
+    """The electrical energy of a run (not the paper's; beside the whole-run figures)."""
+
+    joules: float
+    """Energy drawn from the supply over the run, J."""
+    source: str
+    """How the power was had: 'measured current' (V I at every powered period), 'rig
+    resistance' (V^2 / R at every one) or 'mixed' (V I where the current was measured)."""
+    resistance_ohm: float
+    """The circuit resistance used for V^2 / R, ohm."""
+    measured_share: float
+    """Share of the powered periods (V != 0) whose power is V I."""
+    skipped: int
+    """Periods left out: their applied voltage is not finite."""
+
+    def as_dict(self) -> dict:
+        """Return the JSON form."""
+        return asdict(self)
+
+
+def electrical_energy(time: np.ndarray, applied: np.ndarray, resistance: float,
+                      wire_resistance: np.ndarray | None = None,
+                      lead_resistance: float = 0.0) -> Energy:
+    """
+    Return the electrical energy E = sum V_k I_k dt_k over a run, J.
+
+    ``applied[k]`` is the voltage over the period before sample k (JointState effort), so the
+    periods are ``dt_k = time[k] - time[k-1]`` for k >= 1 and the first sample's effort,
+    which covers the time before the run, is not counted. The current is
+    ``V / (wire_resistance[k] + lead_resistance)`` where a measured wire resistance is given
+    and finite (the plant's self_sensing: R = V / I - R_lead, so this is the measured V I),
+    else ``V / resistance`` (the rig's circuit resistance). A voltage that is not finite
+    leaves its period out (counted in ``skipped``). The voltage is taken as a level held over
+    the period: a PWM duty given as a mean voltage would be counted as its square.
+    """
+    time = np.asarray(time, dtype=float)
+    applied = np.asarray(applied, dtype=float)
+    if not time.shape == applied.shape or time.size < 2:
+        raise ValueError('time and applied must be of equal length (2 or more)')
+    if not (math.isfinite(resistance) and resistance > 0.0):
+        raise ValueError(f'the resistance must be finite and > 0 ohm, got {resistance!r}')
+    if not (math.isfinite(lead_resistance) and lead_resistance >= 0.0):
+        raise ValueError(f'the lead resistance must be finite and >= 0 ohm, got '
+                         f'{lead_resistance!r}')
+    dt = np.diff(time)
+    voltage = applied[1:]
+    good = np.isfinite(voltage)
+    circuit = np.full(voltage.shape, float(resistance))
+    measured = np.zeros(voltage.shape, dtype=bool)
+    if wire_resistance is not None:
+        sensed = np.asarray(wire_resistance, dtype=float)
+        if sensed.shape != time.shape:
+            raise ValueError('wire_resistance must have one value per sample')
+        sensed = sensed[1:] + lead_resistance
+        measured = np.isfinite(sensed) & (sensed > 0.0)
+        circuit[measured] = sensed[measured]
+    power = np.where(good, np.square(np.where(good, voltage, 0.0)) / circuit, 0.0)
+    powered = good & (voltage != 0.0)
+    share = float(np.mean(measured[powered])) if powered.any() else 0.0
+    source = ('rig resistance' if share == 0.0 else 'measured current' if share == 1.0
+              else 'mixed')
+    return Energy(joules=float(np.sum(power * dt)), source=source,
+                  resistance_ohm=float(resistance), measured_share=share,
+                  skipped=int(np.count_nonzero(~good)))
+
+
 def means(rows: list[Step]) -> Means:
     """Return MO, MST (over settled steps), MSSE and MOS."""
     settled = [r.settling_time_s for r in rows if r.settling_time_s is not None]

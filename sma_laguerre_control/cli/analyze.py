@@ -3,9 +3,11 @@
 
 BAG is a bag directory (mcap or sqlite3, with metadata.yaml) or a single .mcap file, made by
 this package's recorder or by ``ros2 bag record``. Prints the criteria of each step and their
-means (README, "Criteria"); ``--json FILE`` writes them; ``--plots DIR`` writes PNGs like the
-paper's figures: output and reference, tracking error, control signal, identified weights and
-identification error. A bag without some topics is analysed as far as it goes, and the
+means (README, "Criteria"), the whole run's figures and its electrical energy; ``--json FILE``
+writes them; ``--plots DIR`` writes PNGs like the paper's figures: output and reference,
+tracking error, control signal, identified weights and identification error; ``--figure
+FILE`` one PNG of the whole run (output and reference, command and limits, weights, the sign
+condition 45 over time). A bag without some topics is analysed as far as it goes, and the
 missing topics are named.
 
 Off the happy path, one line on stderr names the problem and the exit code is 2: a bag that
@@ -25,12 +27,26 @@ than two samples, no reference (the summary and any plots are still written), ba
   describe steps the controller never took; refusing the whole bag would throw away a run the
   controller handled as designed. With no accepted reference there are no criteria (exit 2).
 - Samples published twice (a lockstep re-publication) count once; the repeats are counted.
+- The energy, J, is sum V I dt over the sample periods (``analysis.electrical_energy``), V the
+  applied voltage (joint_states effort, held over the period before each sample). I is the
+  measured current where the bag has one: the plant's ``self_sensing`` topic carries the wire
+  resistance R = V / I - R_lead, so I = V / (R + R_lead) with the lead resistance of
+  ``--rig``. Elsewhere I = V / R with R the circuit resistance of ``--rig`` (default
+  single_wire): the wire's own in martensite (cold) plus the leads, 8 ohm for both shipped
+  rigs; the line says which was used. The wire's own resistance falls from 6.6 to about
+  5.7 ohm when it is hot and contracted (the range of the shipped self-sensing calibration),
+  so V^2 / R reads up to 11 % low; the measured current follows it. Rig B's effort is the
+  signed voltage of the one wire the split drives (right - left, the other at 0 V), and both
+  wires are the rig file's one wire section, so the same R serves both. A board's effort is
+  its PWM duty times the supply voltage: V^2 / R of that mean reads low by the duty (not
+  handled).
 """
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from dataclasses import replace
 import json
 from pathlib import Path
 import sys
@@ -40,8 +56,11 @@ import numpy as np
 
 from . import common as cli
 from .. import analysis, contract
-from ..core.loop import LoopSettings, make_model, profile, PROFILES
+from ..core.loop import (
+    LoopSettings, make_model, prior_weights, profile, PROFILES, sign_constraint)
 from ..core.model_input import ModelInput
+from ..scenario.files import ScenarioError
+from ..scenario.rigs import Rig
 from ..text import one_line
 
 
@@ -74,14 +93,23 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                       help='Laguerre time constant, s, over the profile (rig B: 7.7)')
     parser.add_argument('--model-period', type=cli.non_negative, default=None, metavar='S',
                         help='model period, s, over the profile (0: the sample period)')
+    parser.add_argument('--static-gain', type=cli.positive, default=None, metavar='M_PER_V',
+                        help="the initial model's static gain, m/V, over the profile (rig B: "
+                             '0.00054): the scale and floors of the sign condition in --figure')
     parser.add_argument('--model-input', choices=[m.value for m in ModelInput],
                         default='voltage', help='for the identification error')
     parser.add_argument('--limits', type=cli.finite, nargs=2, default=None,
                         metavar=('LOW', 'HIGH'),
                         help='command limits, V, for the chatter figures (default: 0 3, or '
                              '-3 3 when the command goes negative)')
+    parser.add_argument('--rig', default='single_wire', metavar='NAME_OR_FILE',
+                        help='the rig of the run (sim/rigs name or rig file): its resistance '
+                             'gives the energy (default: %(default)s)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write the criteria as JSON')
     parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
+    parser.add_argument('--figure', type=Path, metavar='FILE',
+                        help='write one PNG of the whole run: output and reference, command and '
+                             'limits, weights, sign condition (45)')
     parser.add_argument('--csv', type=Path, metavar='FILE',
                         help='write the signals aligned per sample (time from the first '
                              'sample, stamp, reference, output, applied, command, weights)')
@@ -102,6 +130,8 @@ def model_settings(args: argparse.Namespace, order: int) -> LoopSettings:
         changes.update(laguerre_pole=None, laguerre_time_constant=args.pole_time_constant)
     if args.model_period is not None:
         changes['model_period'] = args.model_period or None
+    if args.static_gain is not None:
+        changes.update(static_gain=args.static_gain, initial_weights=None)
     return profile(args.profile, **changes)
 
 
@@ -125,6 +155,36 @@ def identification_error(signals: analysis.BagSignals, settings: LoopSettings,
         if model.observe(int(stamps[k]), float(u), float(y)) and index[k] >= 0:
             error[k] = model.output - float(signals.weights[index[k]] @ model.state)
     return error
+
+
+def sign_margins(signals: analysis.BagSignals, settings: LoopSettings,
+                 dt: float) -> analysis.SignMargins | None:
+    """
+    Return the sign condition (45) at each weights message of the bag; None without weights.
+
+    The two half-spaces of ``loop.sign_constraint`` (gain_sign Phi and gain_sign times the
+    static gain, from the run's Laguerre model and horizon), taken whatever the profile's
+    projection, each as a share of its value at the profile's initial weights; the floors
+    are the projection's when the profile projects. Raises ValueError for settings whose
+    initial weights are on the wrong side (sign_constraint refuses them).
+    """
+    if signals.weights is None or signals.weights_time is None:
+        return None
+    prior = prior_weights(settings, dt)
+    projected = settings.projection != 'none'
+    constraint = sign_constraint(replace(settings, projection='covariance'), dt, prior)
+    normals, floors = cast('tuple[np.ndarray, np.ndarray]', constraint)  # never None: projects
+    at_prior = normals @ prior
+    margins = signals.weights @ normals.T / at_prior
+    return analysis.SignMargins(
+        signals.weights_time, margins[:, 0], margins[:, 1] if normals.shape[0] > 1 else None,
+        tuple(float(f) for f in floors / at_prior) if projected else ())
+
+
+def resistances(rig: Rig) -> tuple[float, float]:
+    """Return (circuit, lead) resistance of a rig's wire, ohm: cold wire plus leads, leads."""
+    wire = rig.wire
+    return wire.resistance_martensite + wire.lead_resistance, wire.lead_resistance
 
 
 def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -> list[Path]:
@@ -195,6 +255,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except cli.UsageError as error:
         return cli.fail('analyze', error)
     try:
+        rig = cli.load_rig(args.rig)
+    except ScenarioError as error:
+        return cli.fail('analyze', f'--rig: {error}')
+    try:
         signals = analysis.read_bag(args.bag, args.namespace, args.measurement_topic,
                                     args.reference_topic, args.command_topic,
                                     args.weights_topic, args.reference_stamped_topic,
@@ -202,14 +266,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except analysis.BagError as error:
         return cli.fail('analyze', error)
     try:
-        return report(args, signals)
+        return report(args, signals, rig)
     except OSError as error:  # --json or --plots where nothing can be written
         return cli.fail('analyze', cli.os_error(error))
     except (ValueError, ArithmeticError) as error:  # data no criteria can be computed from
         return cli.fail('analyze', f'{args.bag}: no criteria: {error}')
 
 
-def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
+def report(args: argparse.Namespace, signals: analysis.BagSignals, rig: Rig) -> int:
     """Print (and write) what a bag gives; return the exit code."""
     duration = signals.time[-1] - signals.time[0]
     print(f'{args.bag}: {signals.time.size} samples over {duration:.1f} s; '
@@ -239,14 +303,22 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
     applied = signals.command if signals.command is not None else signals.applied
     if np.isfinite(applied).any():
         print(f'control signal within [{np.nanmin(applied):.3f}, {np.nanmax(applied):.3f}] V')
+    finite = signals.applied[np.isfinite(signals.applied)]
+    low, high = args.limits or ((-3.0, 3.0) if finite.size and finite.min() < 0.0 else (0.0, 3.0))
     error = None
+    sign = None
     if signals.weights is not None and signals.time.size >= 2:
         dt = float(np.median(np.diff(signals.time)))
         try:
-            error = identification_error(signals, model_settings(args, signals.weights.shape[1]),
-                                         dt)
+            settings = model_settings(args, signals.weights.shape[1])
+            error = identification_error(signals, settings, dt)
         except (ValueError, ArithmeticError) as reason:
             print(f'analyze: no identification error: {one_line(reason)}', file=sys.stderr)
+        if args.figure:
+            try:
+                sign = sign_margins(signals, model_settings(args, signals.weights.shape[1]), dt)
+            except (ValueError, ArithmeticError) as reason:
+                print(f'analyze: no sign condition: {one_line(reason)}', file=sys.stderr)
     if error is not None and np.isfinite(error).any():
         print(f'identification error: mean {np.nanmean(error):.3e} m, '
               f'variance {np.nanvar(error):.3e} m^2')
@@ -257,8 +329,6 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
         # bag's stamps are wall-clock time)
         rows = analysis.steps(time, reference, signals.output, args.band, args.smoothing)
         print(analysis.table(rows))
-        low, high = args.limits or ((-3.0, 3.0) if np.nanmin(signals.applied) < 0.0
-                                    else (0.0, 3.0))
         chatter = analysis.chatter(time, reference, signals.applied, low, high)
         print(f'chatter: {chatter.switches_per_second:.1f} switches between {low:g} and '
               f'{high:g} V per second, command std {chatter.command_std:.3f} V in the second '
@@ -271,8 +341,27 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
         result = {'steps': [r.as_dict() for r in rows],
                   'mean': analysis.means(rows).as_dict(), 'chatter': chatter.as_dict(),
                   'whole_run': whole.as_dict()}
+    energy = None
+    if signals.time.size >= 2 and finite.size:
+        circuit, lead = resistances(rig)
+        energy = analysis.electrical_energy(signals.time, signals.applied, circuit,
+                                            signals.wire_resistance, lead)
+        how = {'rig resistance': f'V^2 / R, R = {circuit:g} ohm ({rig.name}: the cold wire '
+                                 f'{circuit - lead:g} plus {lead:g} of leads)',
+               'measured current': f"V I, I from self_sensing's wire resistance plus the "
+                                   f'{lead:g} ohm of leads of {rig.name}',
+               'mixed': f'V I where self_sensing measured it '
+                        f'({100 * energy.measured_share:.1f} % of the powered periods), else '
+                        f'V^2 / R, R = {circuit:g} ohm ({rig.name})'}[energy.source]
+        skipped = (f'; {energy.skipped} periods without a finite voltage left out'
+                   if energy.skipped else '')
+        print(f'energy: {energy.joules:.1f} J from the applied voltage, {how}{skipped}')
+    elif signals.time.size >= 2:
+        print('energy: none: no finite applied voltage (joint_states effort) in the bag')
     if args.json:
         payload = result or {'steps': [], 'mean': None}
+        payload['energy'] = (dict(energy.as_dict(), rig=str(rig.path))
+                             if energy is not None else None)
         payload['missing'] = signals.missing
         payload['duplicates'] = signals.duplicates
         payload['refused_references'] = signals.refused_references
@@ -281,6 +370,9 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals) -> int:
     if args.plots:
         for path in plot(signals, error, args.plots):
             print(f'wrote {path}')
+    if args.figure:
+        path = analysis.overview(signals, args.figure, (low, high), sign, title=str(args.bag))
+        print(f'wrote {path} (output and reference, command, weights, sign condition 45)')
     if args.csv:
         try:
             print(f'wrote {analysis.write_csv(signals, args.csv)}')
