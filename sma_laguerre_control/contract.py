@@ -107,6 +107,56 @@ def header_stamp(data: bytes) -> tuple[int, int] | None:
     return struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
 
 
+_UINT32 = struct.Struct('<I')
+_DOUBLE = struct.Struct('<d')
+
+
+def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
+    """
+    Return (sec, nanosec, position[0], effort[0]) of a little-endian CDR JointState, or None.
+
+    NaN for an empty position or effort, as the nodes read a message without one. The layout
+    (XCDR1, offsets from the end of the 4-byte encapsulation header): the header's stamp
+    (int32, uint32) and frame_id (uint32 length with the NUL, the bytes), the names (uint32
+    count, then a uint32 length and the bytes of each, each aligned to 4), then position,
+    velocity and effort (a uint32 count aligned to 4, doubles aligned to 8). None for anything
+    else (big endian, truncated, a count past the end): the caller deserialises it instead.
+    What this returns is what deserialising gives, to the bit (test_contract).
+    """
+    if len(data) < 16 or data[0] != 0 or data[1] != 1:
+        return None
+    body = memoryview(data)[4:]
+    size = len(body)
+    try:
+        sec, nanosec = struct.unpack_from('<iI', body, 0)
+        at = 12 + _UINT32.unpack_from(body, 8)[0]  # past frame_id
+        at = (at + 3) & ~3
+        names = _UINT32.unpack_from(body, at)[0]
+        at += 4
+        if names > size:
+            return None
+        for _ in range(names):
+            at = (at + 3) & ~3
+            at += 4 + _UINT32.unpack_from(body, at)[0]
+        position = effort = math.nan
+        for field in range(3):  # position, velocity, effort
+            at = (at + 3) & ~3
+            count = _UINT32.unpack_from(body, at)[0]
+            at += 4
+            if count:
+                at = (at + 7) & ~7
+                if field == 0:
+                    position = _DOUBLE.unpack_from(body, at)[0]
+                elif field == 2:
+                    effort = _DOUBLE.unpack_from(body, at)[0]
+                at += 8 * count
+    except struct.error:
+        return None
+    if at > size:
+        return None
+    return sec, nanosec, position, effort
+
+
 def stamp_seconds(stamp: Time) -> float:
     """Return a builtin_interfaces/Time as float seconds."""
     return stamp.sec + stamp.nanosec * 1e-9

@@ -52,6 +52,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .measurement import read_sample
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import REFERENCE_QOS, SAMPLE_QOS
@@ -60,7 +61,7 @@ from .settings import (
     CONTROL_PROFILE, CONTROLLER, describe, GUARD, guard_settings, loop_settings, MODEL,
     profile_defaults)
 from ..contract import (
-    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_nanoseconds, stamp_seconds,
+    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_seconds,
     unpack_weights, WEIGHTS)
 from ..core.control import DEFAULT_PHI_MIN
 from ..core.lockstep import AWAITING_REFERENCE, AWAITING_WEIGHTS, LawStatistics, LockstepSync
@@ -137,7 +138,7 @@ class ControllerNode(ParameterizedNode):
         self.lockstep = v['time_mode'] == 'lockstep'
         self._command = Float64(data=self.law.safe_output)
         self._publisher = self.create_publisher(Float64, COMMAND, SAMPLE_QOS)
-        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
+        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS, raw=True)
         self.create_subscription(Float64MultiArray, WEIGHTS, self._on_weights, SAMPLE_QOS)
         self.create_subscription(Float64, REFERENCE, self._on_reference, REFERENCE_QOS)
         # Which sample is answered when: its weights, its stamped reference (lockstep).
@@ -203,8 +204,12 @@ class ControllerNode(ParameterizedNode):
         if self.sync.ready():
             self._compute()
 
-    def _on_sample(self, message: JointState) -> None:
-        stamp = stamp_seconds(message.header.stamp)
+    def _on_sample(self, data: bytes) -> None:
+        sample = read_sample(data)  # raw: measurement.read_sample says why
+        if sample is None:
+            return
+        sec, nanosec, position, effort = sample
+        stamp = sec + nanosec * 1e-9  # as contract.stamp_seconds
         self._received_at = monotonic()
         if self._tripped:
             self._tripped = False
@@ -227,9 +232,7 @@ class ControllerNode(ParameterizedNode):
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
             sync.stamped = sync.stamped or self.count_publishers(REFERENCE_STAMPED) > 0
         self._previous_stamp = stamp
-        position = message.position[0] if len(message.position) else math.nan
-        effort = message.effort[0] if len(message.effort) else math.nan
-        action = self.front.observe(stamp_nanoseconds(message.header.stamp), position, effort)
+        action = self.front.observe(sec * 1_000_000_000 + nanosec, position, effort)
         sync.hold(stamp, action, position)
         self._pending_since = self._received_at
         self._waiting = ''

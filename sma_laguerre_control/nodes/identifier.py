@@ -33,6 +33,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .measurement import read_sample
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for
 from .qos import SAMPLE_QOS
@@ -41,7 +42,7 @@ from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, IDENTIFIER, loop_settings, MODEL,
     profile_defaults)
 from ..contract import (
-    MEASUREMENT, pack_time, pack_weights, stamp_nanoseconds, stamp_seconds, WEIGHTS, weights_data,
+    MEASUREMENT, pack_time, pack_weights, WEIGHTS, weights_data,
     weights_dimension, WEIGHTS_OFFSET)
 from ..core.loop import make_front, make_identifier, RETUNABLE, sign_constraint
 
@@ -75,7 +76,7 @@ class IdentifierNode(ParameterizedNode):
         self._message.layout.data_offset = WEIGHTS_OFFSET
         pack_weights(self._message.data, self.rls.weights)
         self._publisher = self.create_publisher(Float64MultiArray, WEIGHTS, SAMPLE_QOS)
-        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS)
+        self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self._last_stamp: int | None = None
         self.samples = 0
@@ -100,8 +101,12 @@ class IdentifierNode(ParameterizedNode):
             self.rls.constrain(*constraint)
         self.settings = settings
 
-    def _on_sample(self, message: JointState) -> None:
-        stamp_ns = stamp_nanoseconds(message.header.stamp)
+    def _on_sample(self, data: bytes) -> None:
+        sample = read_sample(data)  # raw: measurement.read_sample says why
+        if sample is None:
+            return
+        sec, nanosec, position, effort = sample
+        stamp_ns = sec * 1_000_000_000 + nanosec  # as contract.stamp_nanoseconds
         if stamp_ns == self._last_stamp:
             self._publisher.publish(self._message)  # a repeated sample: the same answer
             return
@@ -110,8 +115,6 @@ class IdentifierNode(ParameterizedNode):
         self._last_stamp = stamp_ns
         self.samples += 1
         model = self.model
-        position = message.position[0] if len(message.position) else math.nan
-        effort = message.effort[0] if len(message.effort) else math.nan
         self.front.observe(stamp_ns, position, effort)
         if self.front.identify:
             self.ticks += 1
@@ -130,7 +133,7 @@ class IdentifierNode(ParameterizedNode):
                 if self.rls.forgot:
                     self.forgetting_samples += 1
             pack_weights(self._message.data, self.rls.weights)  # they change at ticks only
-        pack_time(self._message.data, stamp_seconds(message.header.stamp))
+        pack_time(self._message.data, sec + nanosec * 1e-9)  # as contract.stamp_seconds
         self._publisher.publish(self._message)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
