@@ -34,8 +34,10 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_core.py
 	$(BIN)/python bench/bench_plant.py
 	$(BIN)/python bench/bench_blas.py
-	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py
-	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --recorder
+	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60
+	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder
+	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder --processes plant-apart
+	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder --processes composed
 	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol
 
 # The board's firmware (firmware/README.md): the .hex and its size; needs gcc-avr and avr-libc.

@@ -61,7 +61,7 @@ def main() -> None:
     """Run the graph and print the figures."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--seconds', type=float, default=20.0)
+    parser.add_argument('--seconds', type=float, default=60.0)
     parser.add_argument('--recorder', action='store_true', help='also record a bag')
     parser.add_argument('--processes', choices=('separate', 'composed', 'plant-apart'),
                         default='separate')
