@@ -94,7 +94,17 @@ def test_the_shipped_calibration_is_what_calibrate_makes(calibration):
     from sma_laguerre_control.resources import package_directory
     folder = package_directory('sim', 'self_sensing/single_wire.yaml')
     shipped = ss.load(folder / 'self_sensing' / 'single_wire.yaml')
-    assert shipped == calibration  # `python -m ...experiments.self_sensing` writes it
+    # `python -m ...experiments.self_sensing` writes it. The fit is a least-squares solve:
+    # another CPU's BLAS kernel moves its last digits (seen: 1e-15 relative), a stale file or
+    # a changed calibration moves them by far more.
+    import dataclasses
+    for field in dataclasses.fields(ss.Calibration):
+        got, made = getattr(shipped, field.name), getattr(calibration, field.name)
+        if isinstance(made, float) or (isinstance(made, tuple) and made and isinstance(
+                made[0], float)):
+            assert got == pytest.approx(made, rel=1e-9, abs=1e-15, nan_ok=True), field.name
+        else:
+            assert got == made, field.name
 
 
 def test_the_sample_by_sample_estimate_is_the_offline_one(calibration):
