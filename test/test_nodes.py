@@ -562,10 +562,18 @@ def test_nodes_exit_cleanly_on_sigint_and_sigterm_and_the_bag_reads_back(tmp_pat
         for name in ('identifier', 'controller', 'antagonistic_split', 'reference_generator',
                      'plant'):
             graph.start(name)
-        counted = []
-        node.create_subscription(JointState, 'joint_states', lambda m: counted.append(1), 10)
-        assert spin(30.0, lambda: len(counted) > 500)  # the realtime loop runs
-        time.sleep(1.0)
+        recorded = [0]
+
+        def on_diagnostics(message):
+            for status in message.status:
+                if status.name == 'recorder':
+                    values = {kv.key: kv.value for kv in status.values}
+                    recorded[0] = int(values.get('messages /joint_states', 0))
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+        # The realtime loop runs and the recorder has written 500 samples (it subscribes once
+        # it sees the topic, a discovery round after the others: on a loaded machine that
+        # took more than a second, so a fixed sleep was not enough).
+        assert spin(60.0, lambda: recorded[0] > 500), graph.log_tail('recorder')
         codes = graph.stop(['recorder', 'controller', 'antagonistic_split'], signal.SIGTERM)
         codes.update(graph.stop(['plant', 'identifier', 'reference_generator'],
                                 signal.SIGINT))
