@@ -88,9 +88,19 @@ class Time(Protocol):
     nanosec: int
 
 
+def nanoseconds(sec: int, nanosec: int) -> int:
+    """Return a stamp of sec and nanosec as integer nanoseconds, which model ticks use."""
+    return sec * 1_000_000_000 + nanosec
+
+
+def seconds(sec: int, nanosec: int) -> float:
+    """Return a stamp's (sec, nanosec) as float seconds."""
+    return sec + nanosec * 1e-9
+
+
 def stamp_nanoseconds(stamp: Time) -> int:
-    """Return a builtin_interfaces/Time as integer nanoseconds (model ticks use these)."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    """Return a builtin_interfaces/Time as integer nanoseconds (``nanoseconds``)."""
+    return nanoseconds(stamp.sec, stamp.nanosec)
 
 
 def header_stamp(data: bytes) -> tuple[int, int] | None:
@@ -116,7 +126,7 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
     Return (sec, nanosec, position[0], effort[0]) of a little-endian CDR JointState, or None.
 
     NaN for an empty position or effort, as the nodes read a message without one. The layout
-    (XCDR1, offsets from the end of the 4-byte encapsulation header): the header's stamp
+    (XCDR1, aligned from the end of the 4-byte encapsulation header): the header's stamp
     (int32, uint32) and frame_id (uint32 length with the NUL, the bytes), the names (uint32
     count, then a uint32 length and the bytes of each, each aligned to 4), then position,
     velocity and effort (a uint32 count aligned to 4, doubles aligned to 8). None for anything
@@ -125,30 +135,29 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
     """
     if len(data) < 16 or data[0] != 0 or data[1] != 1:
         return None
-    body = memoryview(data)[4:]
-    size = len(body)
+    size = len(data) - 4  # ``at``: an offset into the body, which starts at byte 4
     try:
-        sec, nanosec = struct.unpack_from('<iI', body, 0)
-        at = 12 + _UINT32.unpack_from(body, 8)[0]  # past frame_id
+        sec, nanosec = struct.unpack_from('<iI', data, 4)
+        at = 12 + _UINT32.unpack_from(data, 4 + 8)[0]  # past frame_id
         at = (at + 3) & ~3
-        names = _UINT32.unpack_from(body, at)[0]
+        names = _UINT32.unpack_from(data, 4 + at)[0]
         at += 4
         if names > size:
             return None
         for _ in range(names):
             at = (at + 3) & ~3
-            at += 4 + _UINT32.unpack_from(body, at)[0]
+            at += 4 + _UINT32.unpack_from(data, 4 + at)[0]
         position = effort = math.nan
         for field in range(3):  # position, velocity, effort
             at = (at + 3) & ~3
-            count = _UINT32.unpack_from(body, at)[0]
+            count = _UINT32.unpack_from(data, 4 + at)[0]
             at += 4
             if count:
                 at = (at + 7) & ~7
                 if field == 0:
-                    position = _DOUBLE.unpack_from(body, at)[0]
+                    position = _DOUBLE.unpack_from(data, 4 + at)[0]
                 elif field == 2:
-                    effort = _DOUBLE.unpack_from(body, at)[0]
+                    effort = _DOUBLE.unpack_from(data, 4 + at)[0]
                 at += 8 * count
     except struct.error:
         return None
@@ -158,8 +167,8 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
 
 
 def stamp_seconds(stamp: Time) -> float:
-    """Return a builtin_interfaces/Time as float seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
+    """Return a builtin_interfaces/Time as float seconds (``seconds``)."""
+    return seconds(stamp.sec, stamp.nanosec)
 
 
 def weights_dimension(order: int) -> dict[str, Any]:

@@ -61,7 +61,7 @@ from .settings import (
     CONTROL_PROFILE, CONTROLLER, describe, GUARD, guard_settings, loop_settings, MODEL,
     profile_defaults)
 from ..contract import (
-    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, stamp_seconds,
+    COMMAND, MEASUREMENT, nanoseconds, REFERENCE, REFERENCE_STAMPED, seconds, stamp_seconds,
     unpack_weights, WEIGHTS)
 from ..core.control import DEFAULT_PHI_MIN
 from ..core.lockstep import AWAITING_REFERENCE, AWAITING_WEIGHTS, LawStatistics, LockstepSync
@@ -209,7 +209,7 @@ class ControllerNode(ParameterizedNode):
         if sample is None:
             return
         sec, nanosec, position, effort = sample
-        stamp = sec + nanosec * 1e-9  # as contract.stamp_seconds
+        stamp = seconds(sec, nanosec)
         self._received_at = monotonic()
         if self._tripped:
             self._tripped = False
@@ -232,7 +232,7 @@ class ControllerNode(ParameterizedNode):
             # A reference_generator in the graph: wait for its stamped reference from sample 0.
             sync.stamped = sync.stamped or self.count_publishers(REFERENCE_STAMPED) > 0
         self._previous_stamp = stamp
-        action = self.front.observe(sec * 1_000_000_000 + nanosec, position, effort)
+        action = self.front.observe(nanoseconds(sec, nanosec), position, effort)
         sync.hold(stamp, action, position)
         self._pending_since = self._received_at
         self._waiting = ''

@@ -42,7 +42,7 @@ from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, IDENTIFIER, loop_settings, MODEL,
     profile_defaults)
 from ..contract import (
-    MEASUREMENT, pack_time, pack_weights, WEIGHTS, weights_data,
+    MEASUREMENT, nanoseconds, pack_time, pack_weights, seconds, WEIGHTS, weights_data,
     weights_dimension, WEIGHTS_OFFSET)
 from ..core.loop import make_front, make_identifier, RETUNABLE, sign_constraint
 
@@ -106,7 +106,7 @@ class IdentifierNode(ParameterizedNode):
         if sample is None:
             return
         sec, nanosec, position, effort = sample
-        stamp_ns = sec * 1_000_000_000 + nanosec  # as contract.stamp_nanoseconds
+        stamp_ns = nanoseconds(sec, nanosec)
         if stamp_ns == self._last_stamp:
             self._publisher.publish(self._message)  # a repeated sample: the same answer
             return
@@ -133,7 +133,7 @@ class IdentifierNode(ParameterizedNode):
                 if self.rls.forgot:
                     self.forgetting_samples += 1
             pack_weights(self._message.data, self.rls.weights)  # they change at ticks only
-        pack_time(self._message.data, sec + nanosec * 1e-9)  # as contract.stamp_seconds
+        pack_time(self._message.data, seconds(sec, nanosec))
         self._publisher.publish(self._message)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):

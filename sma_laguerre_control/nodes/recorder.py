@@ -79,6 +79,8 @@ Closing a chunk costs about 0.6 us per message in rosbags (its message index is 
 integer at a time): 3 ms for the 5000 messages of a second at 1 kHz, which held a composed
 realtime plant's tick once a second; every 0.1 s it is 0.3 ms.
 """
+CHUNKS_PER_SYNC = round(FLUSH_PERIOD / CHUNK_PERIOD)
+"""Chunk writes per fsync."""
 PROGRESS_EVERY = 20
 """Measurements written between two progress messages (besides the 0.1 s timer)."""
 PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -287,7 +289,7 @@ class RecorderNode(ParameterizedNode):
             return
         try:
             self._chunks += 1
-            durable = self._chunks % round(FLUSH_PERIOD / CHUNK_PERIOD) == 0
+            durable = self._chunks % CHUNKS_PER_SYNC == 0
             flush_storage(self._writer, self._syncer.request if durable else None)
             if self._syncer.error is not None:
                 raise self._syncer.error

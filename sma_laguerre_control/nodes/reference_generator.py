@@ -34,7 +34,8 @@ from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import LATCHED_QOS, SAMPLE_QOS
 from .schema import Param, SHARED
-from ..contract import header_stamp, MEASUREMENT, REFERENCE, REFERENCE_STAMPED
+from ..contract import (
+    header_stamp, MEASUREMENT, nanoseconds, REFERENCE, REFERENCE_STAMPED, seconds)
 from ..scenario.files import ScenarioError
 from ..scenario.references import load_reference, ReferenceProfile
 
@@ -96,17 +97,17 @@ class ReferenceGeneratorNode(ParameterizedNode):
         if sec_nanosec is None:  # not CDR: no sample a plant of this package published
             return
         sec, nanosec = sec_nanosec
-        stamp = sec + nanosec * 1e-9  # as contract.stamp_seconds
+        stamp = seconds(sec, nanosec)
         first = self._start != self._start  # NaN: the first sample starts the profile
         if first:
             self._start = stamp
         self.elapsed = stamp - self._start
         value = self.profile.value(self.elapsed + self._dt)
         if self._stamped is not None:
-            nanoseconds = sec * 1_000_000_000 + nanosec  # as contract.stamp_nanoseconds
+            stamp_ns = nanoseconds(sec, nanosec)
             if first:  # the first sample's own reference, which nothing announced before it
-                self._publish_stamped(nanoseconds, self.profile.value(0.0))
-            self._publish_stamped(nanoseconds + self._dt_ns, value)
+                self._publish_stamped(stamp_ns, self.profile.value(0.0))
+            self._publish_stamped(stamp_ns + self._dt_ns, value)
         if value != self._message.data:
             self._message.data = value
             self._publisher.publish(self._message)
