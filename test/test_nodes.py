@@ -156,6 +156,43 @@ def offline_steps(settings):
     return ClosedLoop(settings, 1e-3).run(make_plant(Spec('graph', 'graph')), reference)
 
 
+def test_a_lockstep_plant_starts_only_once_its_command_topic_has_a_publisher(tmp_path):
+    """
+    wait_for_subscribers: joint_states has its subscriber, but no one publishes commands yet.
+
+    The plant says in /diagnostics what it waits for and publishes no sample; once the
+    command publisher appears, it runs, and each sample is published once (none waited for the
+    lockstep timeout, and none was published again).
+    """
+    domain = 126
+    samples, statuses = [], []
+    with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
+            probe(domain) as (node, spin):
+        node.create_subscription(JointState, 'joint_states', samples.append, 1000)
+
+        def keep(message):
+            statuses.extend(s for s in message.status if s.name == 'plant')
+        node.create_subscription(DiagnosticArray, '/diagnostics', keep, 50)
+        plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 0.2,
+                                      'wait_for_subscribers': 1, 'lockstep_timeout': 60.0})
+
+        def waiting():
+            return sum('no publisher on voltage_command' in s.message for s in statuses) >= 3
+        assert spin(60.0, waiting), (statuses[-1:], graph.log_tail('plant'))
+        assert samples == []  # three reports (a second apart) and not one sample
+        command = node.create_publisher(Float64, 'voltage_command', 1000)
+        answered = set()
+
+        def answer():
+            for message in samples[len(answered):]:
+                answered.add((message.header.stamp.sec, message.header.stamp.nanosec))
+                command.publish(Float64(data=1.0))
+            return plant.poll() is not None
+        assert spin(120.0, answer), graph.log_tail('plant')
+        assert plant.returncode == 0, graph.log_tail('plant')
+    assert len(samples) == len(answered) == 201  # each of the 0.2 s once, none again
+
+
 def test_lockstep_is_repeatable_and_changes_the_reference_on_its_sample(tmp_path):
     """Two lockstep runs of the same steps give the same samples as each other and offline."""
     runs = []

@@ -117,8 +117,8 @@ PARAMS: tuple[Param, ...] = SHARED + (
           'applied', 0.002, 60.0, unit='s'),
     Param('recorder_window', 200, 'lockstep: samples a recorder may lag behind before the plant '
           'waits for it (0: never wait)', 0, 100000, read_only=True),
-    Param('wait_for_subscribers', 0, 'lockstep: start when joint_states has this many subscribers',
-          0, 100, read_only=True),
+    Param('wait_for_subscribers', 0, 'lockstep: start when joint_states has this many subscribers '
+          'and each command topic a publisher (0: start at once)', 0, 100, read_only=True),
     Param('start_delay', 0.0, 'lockstep: wall time to wait after that (lets discovery settle)',
           0.0, 60.0, read_only=True, unit='s'),
     Param('realtime_priority', 50, 'realtime simulation: SCHED_FIFO priority (1-99) of the '
@@ -268,6 +268,8 @@ class PlantNode(ParameterizedNode):
         self._applied = 0.0
         self._last_tick: float | None = None
         self.scheduling = 'the normal scheduler'
+        self.waiting = ''
+        """Lockstep, before the start: what the plant waits for (in /diagnostics)."""
         """What the realtime loop's thread runs under (``realtime_priority``)."""
         self._max_period = 0.0
         self._done = False
@@ -467,11 +469,27 @@ class PlantNode(ParameterizedNode):
             self._done = True
 
     def _wait_for_start(self, executor: SingleThreadedExecutor) -> bool:
-        """Lockstep: wait for the subscribers and the start delay; False if stopped."""
+        """
+        Lockstep: wait for the subscribers, the command publishers and the start delay.
+
+        Return False if stopped. With ``wait_for_subscribers`` > 0 the plant also waits until
+        each of its command topics (voltage_command, or the split's voltage_left and
+        voltage_right) has a publisher: a first sample sent before the commands can reach the
+        plant waits the whole ``lockstep_timeout`` and is published again (a rig B graph of
+        separate processes, whose split started last, did so once in a fresh clone's tests).
+        """
         wanted = self.values['wait_for_subscribers']
-        while self.count_subscribers(MEASUREMENT) < wanted:
+        topics = self._wiring.topics if wanted > 0 else ()
+        while True:
+            subscribers = self.count_subscribers(MEASUREMENT)
+            silent = [t for t in topics if self.count_publishers(t) == 0]
+            if subscribers >= wanted and not silent:
+                break
+            self.waiting = (f'{subscribers} of {wanted} {MEASUREMENT} subscribers'
+                            + ''.join(f', no publisher on {t}' for t in silent))
             if not spin_once(executor, 0.05):
                 return False
+        self.waiting = ''
         settle = monotonic() + self.values['start_delay']
         while monotonic() < settle:
             if not spin_once(executor, 0.05):
@@ -727,6 +745,8 @@ class PlantNode(ParameterizedNode):
     # Diagnostics --------------------------------------------------------------------------
     def _report(self):
         level, message = OK, 'running'
+        if self.waiting:
+            message = f'waiting to start: {self.waiting}'
         if self.clamped:
             level, message = WARN, f'{self.clamped} commands outside [0, {self.limit:g}] V clamped'
         if self.lockstep and self.timeouts:
