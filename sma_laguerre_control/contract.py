@@ -166,6 +166,60 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
     return sec, nanosec, position, effort
 
 
+def float64_data(data: bytes) -> float | None:
+    """
+    Return the value of a little-endian CDR std_msgs/Float64, or None (the caller deserialises).
+
+    The encapsulation header, then the double at offset 0 of the body (aligned already).
+    """
+    if len(data) < 12 or data[0] != 0 or data[1] != 1:
+        return None
+    value: float = _DOUBLE.unpack_from(data, 4)[0]
+    return value
+
+
+def float64_multiarray(data: bytes) -> tuple[int, tuple[float, ...]] | None:
+    """
+    Return (layout.data_offset, data) of a little-endian CDR Float64MultiArray, or None.
+
+    The layout: dim (uint32 count; each a label, uint32 length with the NUL and the bytes,
+    then uint32 size and stride, aligned to 4), data_offset (uint32), then data (uint32 count
+    aligned to 4, doubles aligned to 8), offsets from the end of the 4-byte encapsulation
+    header. None for anything else (big endian, truncated, a count past the end): the caller
+    deserialises it instead. What this returns is what deserialising gives, to the bit
+    (test_contract).
+    """
+    if len(data) < 16 or data[0] != 0 or data[1] != 1:
+        return None
+    size = len(data) - 4
+    try:
+        dims = _UINT32.unpack_from(data, 4)[0]
+        if dims > size:
+            return None
+        at = 4
+        for _ in range(dims):
+            at = (at + 3) & ~3
+            at += 4 + _UINT32.unpack_from(data, 4 + at)[0]  # the label
+            at = ((at + 3) & ~3) + 8  # size, stride
+        at = (at + 3) & ~3
+        offset = _UINT32.unpack_from(data, 4 + at)[0]
+        count = _UINT32.unpack_from(data, 8 + at)[0]
+        at += 8
+        if count:
+            at = (at + 7) & ~7
+            if at + 8 * count > size:
+                return None
+            values = struct.unpack_from(f'<{count}d', data, 4 + at)
+            at += 8 * count
+        else:
+            values = ()
+    except struct.error:
+        return None
+    if at > size:
+        return None
+    return offset, values
+
+
 def stamp_seconds(stamp: Time) -> float:
     """Return a builtin_interfaces/Time as float seconds (``seconds``)."""
     return seconds(stamp.sec, stamp.nanosec)

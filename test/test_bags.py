@@ -184,6 +184,59 @@ def write_bag(path, items, storage=StoragePlugin.MCAP):
             writer.write(connections[topic], ns, TYPESTORE.serialize_cdr(message, kind))
 
 
+def test_the_raw_fast_path_reads_what_deserialising_reads_and_skips_the_damaged(tmp_path):
+    """
+    read_bag reads little-endian CDR raw (contract's readers), anything else deserialised.
+
+    The same run written little endian (the raw path) and big endian (rosbags deserialises
+    every message) gives the same signals to the bit; messages with no position, or cut
+    short, are skipped and counted unreadable on either path; a NaN position (which the raw
+    path hands to the deserialiser) is kept as NaN.
+    """
+    types = TYPESTORE.types
+    Float64 = types['std_msgs/msg/Float64']
+    layout = types['std_msgs/msg/MultiArrayLayout'](dim=[
+        types['std_msgs/msg/MultiArrayDimension'](label='laguerre_weight', size=2, stride=2)],
+        data_offset=1)
+    t, reference, y = signals(1.0)
+    items = [('/reference', 'std_msgs/msg/Float64', 0, Float64(data=2e-3))]
+    for k in range(t.size):
+        ns = int(round(t[k] * 1e9))
+        position = math.nan if k == 500 else float(y[k])
+        items += [
+            ('/joint_states', 'sensor_msgs/msg/JointState', ns, joint_state(ns, position)),
+            ('/voltage_command', 'std_msgs/msg/Float64', ns, Float64(data=0.001 * k)),
+            ('/laguerre_weights', 'std_msgs/msg/Float64MultiArray', ns,
+             types['std_msgs/msg/Float64MultiArray'](layout=layout, data=np.array(
+                 [t[k], 0.5 * k, -1.0]))),
+        ]
+    read = {}
+    for little in (True, False):
+        path = tmp_path / f'bag_{little}'
+        with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            connections = {}
+            for topic, kind, ns, message in items:
+                if topic not in connections:
+                    connections[topic] = writer.add_connection(topic, kind, typestore=TYPESTORE)
+                writer.write(connections[topic], ns, TYPESTORE.serialize_cdr(
+                    message, kind, little_endian=little))
+            data = bytes(TYPESTORE.serialize_cdr(joint_state(10**9, 1e-3), 'sensor_msgs/msg/'
+                                                 'JointState', little_endian=little))
+            empty = joint_state(2 * 10**9, 0.0)
+            empty.position = np.array([])
+            writer.write(connections['/joint_states'], 10**9, data[:-9])  # cut short
+            writer.write(connections['/joint_states'], 2 * 10**9, TYPESTORE.serialize_cdr(
+                empty, 'sensor_msgs/msg/JointState', little_endian=little))  # no position
+        read[little] = analysis.read_bag(path)
+    fast, slow = read[True], read[False]
+    assert fast.unreadable == slow.unreadable == {'/joint_states': 2}
+    assert fast.time.size == t.size and math.isnan(fast.output[500])
+    for name in ('time', 'output', 'applied', 'reference', 'command_time', 'command',
+                 'weights_time', 'weights'):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+    np.testing.assert_array_equal(fast.weights[:, 0], 0.5 * np.arange(t.size))
+
+
 def one_line_error(capsys):
     """Return the stderr of a command, checked to be one line naming the command."""
     err = capsys.readouterr().err

@@ -1,12 +1,14 @@
-"""The raw joint_states reader (contract.joint_state_first) against rclpy's own deserialiser."""
+"""The raw CDR readers of contract (joint_state_first, float64_*) against rclpy's deserialiser."""
 
 import math
 import random
 
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-from sma_laguerre_control.contract import header_stamp, joint_state_first
+from sma_laguerre_control.contract import (
+    float64_data, float64_multiarray, header_stamp, joint_state_first)
 from sma_laguerre_control.nodes.measurement import read_sample
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 
 def random_joint_state(rng):
@@ -62,3 +64,52 @@ def test_random_bytes_never_raise():
             if cut:
                 cut[rng.randrange(len(cut))] = rng.randrange(256)
         joint_state_first(bytes(cut))  # None or four numbers, never an exception
+
+
+def random_multiarray(rng):
+    message = Float64MultiArray()
+    for _ in range(rng.randrange(0, 4)):
+        message.layout.dim.append(MultiArrayDimension(
+            label='l' * rng.randrange(0, 9), size=rng.randrange(0, 2**32),
+            stride=rng.randrange(0, 2**32)))
+    message.layout.data_offset = rng.randrange(0, 2**32)
+    message.data = [rng.uniform(-1e3, 1e3) for _ in range(rng.randrange(0, 9))]
+    return message
+
+
+def test_the_raw_float64_readers_give_what_deserialising_gives_to_the_bit():
+    rng = random.Random(7)
+    for _ in range(2000):
+        message = random_multiarray(rng)
+        data = serialize_message(message)
+        back = deserialize_message(data, Float64MultiArray)
+        got = float64_multiarray(data)
+        assert got is not None
+        assert got[0] == back.layout.data_offset
+        assert list(got[1]) == list(back.data)
+        value = rng.uniform(-1e3, 1e3)
+        assert float64_data(serialize_message(Float64(data=value))) == value
+    assert math.isnan(float64_data(serialize_message(Float64(data=math.nan))))
+
+
+def test_what_the_raw_float64_readers_do_not_take_is_none():
+    data = bytes(serialize_message(Float64MultiArray(data=[1.0, 2.0])))
+    assert float64_multiarray(data) == (0, (1.0, 2.0))
+    assert float64_multiarray(data[:-1]) is None  # truncated in the data
+    assert float64_multiarray(b'\x00\x00' + data[2:]) is None  # big endian
+    assert float64_multiarray(data[:4] + (2**31).to_bytes(4, 'little') + data[8:]) is None
+    count = data[:12] + (2**30).to_bytes(4, 'little') + data[16:]  # a data count past the end
+    assert float64_multiarray(count) is None
+    one = bytes(serialize_message(Float64(data=1.5)))
+    assert float64_data(one[:-1]) is None and float64_data(b'\x00\x00' + one[2:]) is None
+    rng = random.Random(3)
+    weights = bytes(serialize_message(Float64MultiArray(
+        layout=MultiArrayLayout(dim=[MultiArrayDimension(label='w', size=3, stride=3)],
+                                data_offset=1), data=[0.5, 1.0, 2.0, 3.0])))
+    for _ in range(3000):  # damaged: None or numbers, never an exception
+        cut = bytearray(weights[:rng.randrange(0, len(weights) + 1)])
+        for _ in range(rng.randrange(0, 4)):
+            if cut:
+                cut[rng.randrange(len(cut))] = rng.randrange(256)
+        float64_multiarray(bytes(cut))
+        float64_data(bytes(cut))

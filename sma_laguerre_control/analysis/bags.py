@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from ..contract import (
-    COMMAND, MEASUREMENT, REFERENCE, REFERENCE_STAMPED, SELF_SENSING, stamp_nanoseconds, TYPES,
-    unpack_weights, WEIGHTS, WEIGHTS_OFFSET)
+    COMMAND, float64_data, float64_multiarray, joint_state_first, MEASUREMENT, nanoseconds,
+    REFERENCE, REFERENCE_STAMPED, SELF_SENSING, stamp_nanoseconds, TYPES, unpack_weights,
+    WEIGHTS, WEIGHTS_OFFSET)
 
 
 class BagError(ValueError):
@@ -108,6 +109,42 @@ def _unclosed(path: Path) -> str | None:
     return f'{path}: not a bag (no metadata.yaml, no .mcap or .db3 file)'
 
 
+def _fast_row(key: str, raw: bytes, stamp: int) -> tuple | None:
+    """
+    Return read_bag's row of one message from its raw CDR bytes, or None: deserialise it.
+
+    The raw readers of ``contract`` (joint_state_first, float64_data, float64_multiarray) give
+    what deserialising gives, to the bit, for the little-endian messages every ROS 2 writer
+    makes; deserialising 960 000 messages with rosbags took half of the demo's analysis. None
+    (rosbags deserialises it, and a damaged message is counted unreadable there): big endian,
+    a layout past the end, and a NaN position or effort (which may be an empty one: then the
+    message holds no sample). A message whose other fields are damaged (a frame_id that is not
+    UTF-8) but whose layout holds is read: the numbers taken are intact.
+    """
+    if key == 'measurement' or key == 'reference_stamped' or key == 'self_sensing':
+        first = joint_state_first(raw)
+        if first is None:
+            return None
+        sec, nanosec, position, effort = first
+        if key == 'self_sensing':
+            return None if effort != effort else (nanoseconds(sec, nanosec), effort)
+        if position != position:
+            return None
+        if key == 'measurement':
+            return nanoseconds(sec, nanosec), position, effort
+        return nanoseconds(sec, nanosec), position
+    if key == 'weights':
+        array = float64_multiarray(raw)
+        if array is None:
+            return None
+        offset, values = array
+        time, weight_values = unpack_weights(offset, values)
+        stamped = offset >= WEIGHTS_OFFSET
+        return [time if stamped else stamp * 1e-9, *weight_values], stamped
+    value = float64_data(raw)
+    return None if value is None else (stamp * 1e-9, value)
+
+
 def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREMENT,
              reference: str = REFERENCE, command: str = COMMAND, weights: str = WEIGHTS,
              reference_stamped: str = REFERENCE_STAMPED,
@@ -174,12 +211,16 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
                                f'(topics: {", ".join(sorted(counts)) or "none"})')
             for connection, stamp, raw in reader.messages(connections=wanted):
                 key = key_of[connection.topic]
+                row = _fast_row(key, raw, stamp)
+                if row is not None:
+                    series[key].append(row)
+                    continue
                 try:
                     m: Any = reader.deserialize(raw, connection.msgtype)
                     if key == 'self_sensing':
                         if not len(m.effort):
                             raise ValueError('no effort')
-                        row: tuple = (stamp_nanoseconds(m.header.stamp), float(m.effort[0]))
+                        row = (stamp_nanoseconds(m.header.stamp), float(m.effort[0]))
                     elif key in ('reference_stamped', 'measurement'):
                         if not len(m.position):
                             raise ValueError('no position')
