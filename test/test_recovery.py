@@ -12,13 +12,17 @@ import shutil
 import signal
 import tempfile
 
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from ros_probe import probe
+from ros_probe import call, probe
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from sma_laguerre_control import analysis
 from sma_laguerre_control.cli import reindex
@@ -350,6 +354,52 @@ def test_progress_carries_the_stamp_of_the_latest_measurement_written(tmp_path):
         assert codes == {'recorder': 0}, graph.failures(codes)
     assert set(progress) <= set(published) and progress == sorted(progress)
     assert analysis.read_bag(tmp_path / 'bag').time.size == len(published)
+
+
+def test_with_sim_time_the_recorder_stamps_each_message_with_the_latest_clock(tmp_path):
+    """
+    use_sim_time: receipt stamps are the latest /clock, read by the recorder's own raw reader.
+
+    rclpy's TimeSource subscription is gone (one /clock subscriber: the recorder's), the
+    node's /diagnostics stamps follow /clock, and a change of use_sim_time is refused.
+    """
+    domain = 164
+    clocks = [5_000_000_000, 5_001_000_000, 7_250_000_000]
+    with Graph(domain, log_dir=tmp_path / 'logs') as graph, probe(domain) as (node, spin):
+        stamps, progress = [], []
+        node.create_subscription(
+            DiagnosticArray, '/diagnostics', lambda m: stamps.append(
+                m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec), 10)
+        node.create_subscription(Header, '/recorder/progress',
+                                 lambda m: progress.append(nanoseconds(m.stamp)), RELIABLE)
+        clock = node.create_publisher(Clock, '/clock', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        samples = node.create_publisher(JointState, 'joint_states', RELIABLE)
+        graph.start('recorder', {'output': str(tmp_path / 'bag'), 'use_sim_time': True,
+                                 'topics': ['joint_states']})
+        assert spin(60.0, until=lambda: samples.get_subscription_count() > 0
+                    and clock.get_subscription_count() > 0), graph.log_tail('recorder')
+        assert node.count_subscribers('/clock') == 1  # the recorder's raw one only
+        for k, ns in enumerate(clocks):
+            message = Clock()
+            message.clock.sec, message.clock.nanosec = divmod(ns, 1_000_000_000)
+            clock.publish(message)
+            # its /diagnostics are stamped with the clock it has: then it has this one
+            assert spin(20.0, until=lambda: stamps and stamps[-1] == ns), (stamps, ns)
+            sample = JointState(name=['wire'], position=[0.0], velocity=[0.0], effort=[0.0])
+            sample.header.stamp.sec = k + 1
+            samples.publish(sample)
+            assert spin(20.0, until=lambda: progress and progress[-1] == (k + 1) * 10**9)
+        client = node.create_client(SetParameters, '/recorder/set_parameters')
+        request = SetParameters.Request(parameters=[Parameter(name='use_sim_time', value=(
+            ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)))])
+        result = call(spin, client, request).results[0]
+        assert not result.successful and 'at the start only' in result.reason, result
+        codes = graph.stop()
+        assert codes == {'recorder': 0}, graph.failures(codes)
+    with AnyReader([tmp_path / 'bag']) as reader:
+        received = [stamp for _, stamp, _ in reader.messages()]
+    assert received == clocks
 
 
 @pytest.mark.parametrize('storage, domain', [('mcap', 161), ('sqlite3', 162)])

@@ -5,9 +5,19 @@ It subscribes raw (the CDR bytes are what rosbag2 stores, so nothing is deserial
 topic of ``topics`` as soon as the graph shows it, with a QoS compatible with every publisher
 (reliable only if all offer reliable, transient local only if all offer it), and stores each
 publisher's offered QoS in the bag's metadata, as ``ros2 bag record`` does. Messages are
-stamped with the node's clock on receipt (simulated time with ``use_sim_time``). The bag is
-closed, complete and readable, on SIGINT and SIGTERM. ``storage``: mcap (default) or sqlite3;
-the format is rosbag2 version 9 (Jazzy).
+stamped on receipt: with the system clock, or with ``use_sim_time`` the latest /clock
+received (as ``ros2 bag record --use-sim-time``). The bag is closed, complete and readable,
+on SIGINT and SIGTERM.
+
+*Decision* (issue 12): with ``use_sim_time`` the recorder reads /clock itself, raw (the
+stamp from the CDR bytes, as the progress below), and takes rclpy's TimeSource subscription
+away: that one deserialised each /clock message, made a Time and set the node clock's
+override, and each message written asked the clock for a Time again; together about a tenth
+of a composed lockstep run. The node's clock (the stamps of its /diagnostics) is set from
+the latest /clock every 0.1 s of wall time. ``use_sim_time`` is read at the start only: a
+change while recording is refused with the reason (the bag would mix two clocks).
+
+``storage``: mcap (default) or sqlite3; the format is rosbag2 version 9 (Jazzy).
 
 History: each subscription keeps the last ``HISTORY_DEPTH`` (2000) messages, so a recorder
 that falls up to 2000 messages behind on a topic loses nothing: a lockstep plant waits on
@@ -45,20 +55,27 @@ import os
 from pathlib import Path
 import sys
 import threading
-from typing import Any
+from time import time_ns
+from typing import Any, cast
 
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import ROSClock
+from rclpy.clock_type import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from rosbags.interfaces import (
     Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock as ClockMessage
 from std_msgs.msg import Header
 
 from .diagnostics import Diagnostics, OK, WARN
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .schema import Param
-from ..contract import header_stamp, MEASUREMENT, PROGRESS, RECORDED, RECORDED_OPTIONAL
+from ..contract import (
+    CLOCK, header_stamp, MEASUREMENT, nanoseconds, PROGRESS, RECORDED, RECORDED_OPTIONAL)
 
 DEFAULT_TOPICS = list(RECORDED)
 PARAMS = (
@@ -81,6 +98,9 @@ realtime plant's tick once a second; every 0.1 s it is 0.3 ms.
 """
 CHUNKS_PER_SYNC = round(FLUSH_PERIOD / CHUNK_PERIOD)
 """Chunk writes per fsync."""
+CLOCK_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                              reliability=ReliabilityPolicy.BEST_EFFORT)
+"""The recorder's /clock subscription: rclpy's TimeSource's own QoS (any publisher matches)."""
 PROGRESS_EVERY = 20
 """Measurements written between two progress messages (besides the 0.1 s timer)."""
 PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -227,8 +247,17 @@ class RecorderNode(ParameterizedNode):
         # Discovery runs on wall time: with use_sim_time, simulated time only starts once the
         # plant runs, and a lockstep plant may wait for this recorder to subscribe.
         wall_timer(self, 0.1, self._discover)
+        self._sim_time = bool(self.get_parameter('use_sim_time').value)
+        self._clock_ns = 0
+        """With use_sim_time: the latest /clock received, ns (0 before the first one)."""
+        if self._sim_time:
+            self._time_source.detach_node()  # rclpy's /clock subscription (see the docstring)
+            self.create_subscription(ClockMessage, CLOCK, self._on_clock, CLOCK_READER_QOS,
+                                     raw=True)
+        self.add_on_set_parameters_callback(self._refuse_clock_change)
         Diagnostics(self, self._report)
-        self.get_logger().info(f'recording to {path} ({v["storage"]})')
+        self.get_logger().info(f'recording to {path} ({v["storage"]}; stamps on receipt from '
+                               f'{"/clock" if self._sim_time else "the system clock"})')
 
     def _discover(self) -> None:
         """Subscribe to wanted topics that have appeared in the graph."""
@@ -269,7 +298,7 @@ class RecorderNode(ParameterizedNode):
     def _write(self, topic: str, connection: Any, data: bytes) -> None:
         if self._closed:
             return
-        self._writer.write(connection, self.get_clock().now().nanoseconds, data)
+        self._writer.write(connection, self._clock_ns if self._sim_time else time_ns(), data)
         self.counts[topic] += 1
         if topic == self._measurement:
             stamp = header_stamp(data)
@@ -280,7 +309,23 @@ class RecorderNode(ParameterizedNode):
                 if self._measurements % PROGRESS_EVERY == 0:
                     self._progress_publisher.publish(self._progress)
 
+    def _on_clock(self, data: bytes) -> None:
+        stamp = header_stamp(data)  # rosgraph_msgs/Clock: the Time is its first field
+        if stamp is not None:
+            self._clock_ns = nanoseconds(*stamp)
+
+    def _refuse_clock_change(self, parameters: list[Any]) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'use_sim_time' and bool(parameter.value) != self._sim_time:
+                return SetParametersResult(
+                    successful=False, reason='use_sim_time: the recorder reads it at the start '
+                    'only (a bag stamped with two clocks could not be analysed); restart it')
+        return SetParametersResult(successful=True)
+
     def _publish_progress(self) -> None:
+        if self._sim_time:  # the node's clock, for its /diagnostics stamps
+            cast(ROSClock, self.get_clock()).set_ros_time_override(
+                Time(nanoseconds=self._clock_ns, clock_type=ClockType.ROS_TIME))
         if self._progressing and not self._closed:
             self._progress_publisher.publish(self._progress)
 
