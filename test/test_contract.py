@@ -3,11 +3,13 @@
 import math
 import random
 
+import numpy as np
+
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from sma_laguerre_control.contract import (
     float64_data, float64_multiarray, header_stamp, joint_state_first)
-from sma_laguerre_control.nodes.measurement import read_sample
+from sma_laguerre_control.nodes.measurement import read_reference, read_sample, read_weights
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 
@@ -113,3 +115,32 @@ def test_what_the_raw_float64_readers_do_not_take_is_none():
                 cut[rng.randrange(len(cut))] = rng.randrange(256)
         float64_multiarray(bytes(cut))
         float64_data(bytes(cut))
+
+
+def test_the_controller_reads_references_and_weights_raw_as_deserialised():
+    rng = random.Random(9)
+    for _ in range(500):
+        message = random_multiarray(rng)
+        offset, data = read_weights(serialize_message(message))
+        assert offset == message.layout.data_offset and list(data) == list(message.data)
+    stamped = JointState(name=['reference'], position=[0.0015])
+    stamped.header.stamp.sec, stamped.header.stamp.nanosec = 4, 2_000_000
+    assert read_reference(serialize_message(stamped)) == (4, 2_000_000, 0.0015)
+    stamped.position = [math.nan]
+    sec, nanosec, value = read_reference(serialize_message(stamped))
+    assert (sec, nanosec) == (4, 2_000_000) and math.isnan(value)  # NaN: refused downstream
+    stamped.position = []
+    assert read_reference(serialize_message(stamped)) is None  # no reference in it
+    assert read_reference(b'\x00\x01\x00\x00garbage') is None
+    assert read_weights(b'\x00\x01\x00\x00garbage') is None
+    # big endian (no ROS 2 writer makes it, but CDR allows it): deserialised instead
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = store.types
+    big = bytes(store.serialize_cdr(types['std_msgs/msg/Float64MultiArray'](
+        layout=types['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=1),
+        data=np.array([0.25, 1.0, -2.0])), 'std_msgs/msg/Float64MultiArray',
+        little_endian=False))
+    assert float64_multiarray(big) is None
+    offset, data = read_weights(big)
+    assert offset == 1 and list(data) == [0.25, 1.0, -2.0]

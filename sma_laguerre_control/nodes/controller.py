@@ -52,7 +52,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
-from .measurement import read_sample
+from .measurement import read_reference, read_sample, read_weights
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import REFERENCE_QOS, SAMPLE_QOS
@@ -61,7 +61,7 @@ from .settings import (
     CONTROL_PROFILE, CONTROLLER, describe, GUARD, guard_settings, loop_settings, MODEL,
     profile_defaults)
 from ..contract import (
-    COMMAND, MEASUREMENT, nanoseconds, REFERENCE, REFERENCE_STAMPED, seconds, stamp_seconds,
+    COMMAND, MEASUREMENT, nanoseconds, REFERENCE, REFERENCE_STAMPED, seconds,
     unpack_weights, WEIGHTS)
 from ..core.control import DEFAULT_PHI_MIN
 from ..core.lockstep import AWAITING_REFERENCE, AWAITING_WEIGHTS, LawStatistics, LockstepSync
@@ -139,14 +139,15 @@ class ControllerNode(ParameterizedNode):
         self._command = Float64(data=self.law.safe_output)
         self._publisher = self.create_publisher(Float64, COMMAND, SAMPLE_QOS)
         self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS, raw=True)
-        self.create_subscription(Float64MultiArray, WEIGHTS, self._on_weights, SAMPLE_QOS)
+        self.create_subscription(Float64MultiArray, WEIGHTS, self._on_weights, SAMPLE_QOS,
+                                 raw=True)
         self.create_subscription(Float64, REFERENCE, self._on_reference, REFERENCE_QOS)
         # Which sample is answered when: its weights, its stamped reference (lockstep).
         self.sync = LockstepSync(self._dt)
         self._timed_valid = v['initial_reference']  # the last valid stamped reference
         if self.lockstep:
             self.create_subscription(JointState, REFERENCE_STAMPED, self._on_stamped_reference,
-                                     SAMPLE_QOS)
+                                     SAMPLE_QOS, raw=True)
         self._pending_since = 0.0
         self._previous_stamp = math.nan
         self._tripped = False
@@ -185,17 +186,22 @@ class ControllerNode(ParameterizedNode):
         if self._valid_reference(message.data):
             self.reference = message.data
 
-    def _on_stamped_reference(self, message: JointState) -> None:
-        if not len(message.position):
+    def _on_stamped_reference(self, data: bytes) -> None:
+        reference = read_reference(data)  # raw, as joint_states (measurement.py)
+        if reference is None:
             return
-        if self._valid_reference(message.position[0]):
-            self._timed_valid = message.position[0]
-        self.sync.add_reference(stamp_seconds(message.header.stamp), self._timed_valid)
+        sec, nanosec, value = reference
+        if self._valid_reference(value):
+            self._timed_valid = value
+        self.sync.add_reference(seconds(sec, nanosec), self._timed_valid)
         if self.sync.ready():
             self._compute()
 
-    def _on_weights(self, message: Float64MultiArray) -> None:
-        stamp, weights = unpack_weights(message.layout.data_offset, message.data)
+    def _on_weights(self, data: bytes) -> None:
+        array = read_weights(data)  # raw (measurement.py)
+        if array is None:
+            return
+        stamp, weights = unpack_weights(*array)
         if len(weights) != self.weights.shape[0]:
             return
         for i, c in enumerate(weights):

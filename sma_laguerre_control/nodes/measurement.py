@@ -1,13 +1,15 @@
-"""joint_states taken raw: the sample's stamp, position and effort without a JointState object."""
+"""Messages taken raw: the numbers a 1 kHz callback needs, without building a message object."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import math
 
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from ..contract import joint_state_first
+from ..contract import float64_multiarray, joint_state_first
 
 
 def read_sample(data: bytes) -> tuple[int, int, float, float] | None:
@@ -31,3 +33,40 @@ def read_sample(data: bytes) -> tuple[int, int, float, float] | None:
     return (stamp.sec, stamp.nanosec,
             message.position[0] if len(message.position) else math.nan,
             message.effort[0] if len(message.effort) else math.nan)
+
+
+def read_reference(data: bytes) -> tuple[int, int, float] | None:
+    """
+    Return (sec, nanosec, position[0]) of a raw reference_stamped message; None if it has none.
+
+    Read as ``read_sample`` reads joint_states; a NaN position is deserialised to tell an
+    empty position (None: no reference in it) from a NaN one (which the controller refuses).
+    """
+    first = joint_state_first(data)
+    if first is not None and first[2] == first[2]:
+        return first[0], first[1], first[2]
+    try:
+        message = deserialize_message(data, JointState)
+    except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
+        return None
+    if not len(message.position):
+        return None
+    return message.header.stamp.sec, message.header.stamp.nanosec, message.position[0]
+
+
+def read_weights(data: bytes) -> tuple[int, Sequence[float]] | None:
+    """
+    Return (layout.data_offset, data) of a raw laguerre_weights message, or None.
+
+    ``contract.float64_multiarray`` reads them (rclpy's Float64MultiArray took 10 us: the
+    layout, its dimensions' strings and an array per message); what it does not take (big
+    endian) is deserialised; None if even that fails.
+    """
+    array = float64_multiarray(data)
+    if array is not None:
+        return array
+    try:
+        message = deserialize_message(data, Float64MultiArray)
+    except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
+        return None
+    return message.layout.data_offset, message.data
