@@ -28,7 +28,7 @@ from sma_laguerre_control import analysis
 from sma_laguerre_control.cli import reindex
 from sma_laguerre_control.nodes.graph import Graph
 from sma_laguerre_control.nodes.recorder import (
-    flush_storage, header_stamp, HISTORY_DEPTH, Syncer)
+    DISCOVERY_QUIET, flush_storage, header_stamp, HISTORY_DEPTH, Syncer)
 from std_msgs.msg import Header
 
 pytestmark = pytest.mark.integration
@@ -400,6 +400,33 @@ def test_with_sim_time_the_recorder_stamps_each_message_with_the_latest_clock(tm
     with AnyReader([tmp_path / 'bag']) as reader:
         received = [stamp for _, stamp, _ in reader.messages()]
     assert received == clocks
+
+
+def test_an_optional_topic_that_appears_late_is_still_recorded(tmp_path):
+    """After 5 s with only optional topics missing the recorder looks once a second: still."""
+    domain = 165
+    with Graph(domain, log_dir=tmp_path / 'logs') as graph, probe(domain) as (node, spin):
+        counts = []
+
+        def keep(message):
+            for status in message.status:
+                if status.name == 'recorder':
+                    counts.extend(int(kv.value) for kv in status.values
+                                  if kv.key == 'messages /self_sensing')
+        node.create_subscription(DiagnosticArray, '/diagnostics', keep, 10)
+        samples = node.create_publisher(JointState, 'joint_states', RELIABLE)
+        for topic in ('reference', 'voltage_command', 'laguerre_weights'):
+            node.create_publisher(Header, topic, RELIABLE)  # present: only optional ones miss
+        graph.start('recorder', {'output': str(tmp_path / 'bag')})
+        assert spin(60.0, until=lambda: samples.get_subscription_count() > 0)
+        spin(DISCOVERY_QUIET * 0.1 + 1.0)  # past the quiet period: only optional ones missing
+        late = node.create_publisher(JointState, 'self_sensing', RELIABLE)
+        assert spin(30.0, until=lambda: late.get_subscription_count() > 0), \
+            graph.log_tail('recorder')
+        late.publish(JointState(name=['wire'], position=[0.001], effort=[7.0]))
+        assert spin(20.0, until=lambda: counts and counts[-1] == 1), counts
+        codes = graph.stop()
+        assert codes == {'recorder': 0}, graph.failures(codes)
 
 
 @pytest.mark.parametrize('storage, domain', [('mcap', 161), ('sqlite3', 162)])

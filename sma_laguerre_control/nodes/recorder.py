@@ -102,6 +102,12 @@ CLOCK_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                               reliability=ReliabilityPolicy.BEST_EFFORT)
 """The recorder's /clock subscription: rclpy's TimeSource's own QoS (any publisher matches)."""
 PROGRESS_EVERY = 20
+DISCOVERY_QUIET = 50
+DISCOVERY_SLOWDOWN = 10
+"""
+Once only optional topics are missing and none was found for 50 discoveries (5 s), the graph
+is looked at every 10th time (1 s).
+"""
 """Measurements written between two progress messages (besides the 0.1 s timer)."""
 PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                           reliability=ReliabilityPolicy.RELIABLE,
@@ -246,6 +252,8 @@ class RecorderNode(ParameterizedNode):
         wall_timer(self, CHUNK_PERIOD, self._flush)
         # Discovery runs on wall time: with use_sim_time, simulated time only starts once the
         # plant runs, and a lockstep plant may wait for this recorder to subscribe.
+        self._quiet = 0
+        """Discoveries since a topic was last found."""
         wall_timer(self, 0.1, self._discover)
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._clock_ns = 0
@@ -260,8 +268,20 @@ class RecorderNode(ParameterizedNode):
                                f'{"/clock" if self._sim_time else "the system clock"})')
 
     def _discover(self) -> None:
-        """Subscribe to wanted topics that have appeared in the graph."""
+        """
+        Subscribe to wanted topics that have appeared in the graph.
+
+        Every 0.1 s while a topic that is not optional is missing, and for 5 s after the
+        last topic found; then once a second (a graph without the optional topics, rig A's,
+        asked the graph for every topic 10 times a second for the whole run: 1.7 % of a
+        composed lockstep run).
+        """
         if len(self._connections) == len(self._wanted):
+            return
+        self._quiet += 1
+        if self._quiet > DISCOVERY_QUIET and self._quiet % DISCOVERY_SLOWDOWN and all(
+                self._wanted[t] in self._optional for t in self._wanted
+                if t not in self._connections):
             return
         for topic, types in self.get_topic_names_and_types():
             if topic not in self._wanted or topic in self._connections:
@@ -291,6 +311,7 @@ class RecorderNode(ParameterizedNode):
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                 else DurabilityPolicy.VOLATILE)
             self._connections[topic] = connection
+            self._quiet = 0
             self.counts[topic] = 0
             self._raw_subscriptions.append(self.create_subscription(
                 cls, topic, partial(self._write, topic, connection), qos, raw=True))
