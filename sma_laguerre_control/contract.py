@@ -166,6 +166,36 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
     return sec, nanosec, position, effort
 
 
+def joint_state_layout(data: bytes) -> tuple[int, int, int] | None:
+    """
+    Return the byte offsets of position[0], velocity[0] and effort[0] in a CDR JointState.
+
+    -1 for an empty one; None for what ``joint_state_first`` would not read. For writing a
+    JointState's numbers into a serialised template (``nodes.measurement.JointStateBytes``).
+    """
+    if joint_state_first(data) is None:
+        return None
+    at = 12 + _UINT32.unpack_from(data, 4 + 8)[0]
+    at = (at + 3) & ~3
+    names = _UINT32.unpack_from(data, 4 + at)[0]
+    at += 4
+    for _ in range(names):
+        at = (at + 3) & ~3
+        at += 4 + _UINT32.unpack_from(data, 4 + at)[0]
+    offsets = []
+    for _field in range(3):
+        at = (at + 3) & ~3
+        count = _UINT32.unpack_from(data, 4 + at)[0]
+        at += 4
+        if count:
+            at = (at + 7) & ~7
+            offsets.append(4 + at)
+            at += 8 * count
+        else:
+            offsets.append(-1)
+    return offsets[0], offsets[1], offsets[2]
+
+
 def float64_data(data: bytes) -> float | None:
     """
     Return the value of a little-endian CDR std_msgs/Float64, or None (the caller deserialises).

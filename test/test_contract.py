@@ -9,7 +9,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from sma_laguerre_control.contract import (
     float64_data, float64_multiarray, header_stamp, joint_state_first)
-from sma_laguerre_control.nodes.measurement import read_reference, read_sample, read_weights
+from sma_laguerre_control.nodes.measurement import (
+    ClockBytes, JointStateBytes, read_reference, read_sample, read_weights)
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
 
@@ -144,3 +145,27 @@ def test_the_controller_reads_references_and_weights_raw_as_deserialised():
     assert float64_multiarray(big) is None
     offset, data = read_weights(big)
     assert offset == 1 and list(data) == [0.25, 1.0, -2.0]
+
+
+def test_the_raw_writers_give_what_rclpy_serialises_to_the_bit():
+    from rosgraph_msgs.msg import Clock
+    rng = random.Random(4)
+    for template in (JointState(name=['wire'], position=[0.0], velocity=[0.0], effort=[0.0]),
+                     JointState(name=['reference'], position=[0.0]),
+                     JointState(name=['slider', 'x'], position=[0.0, 1.0], effort=[0.0])):
+        writer = JointStateBytes(template)
+        for _ in range(300):
+            sec, nanosec = rng.randrange(-2**31, 2**31), rng.randrange(0, 10**9)
+            values = [rng.uniform(-1e3, 1e3) for _ in range(3)]
+            message = JointState(name=list(template.name))
+            message.header.stamp.sec, message.header.stamp.nanosec = sec, nanosec
+            for field, value in zip(('position', 'velocity', 'effort'), values):
+                old = list(getattr(template, field))
+                setattr(message, field, [value] + old[1:] if old else [])
+            assert writer.pack(sec, nanosec, *values) == bytes(serialize_message(message))
+    clock = ClockBytes()
+    for _ in range(300):
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = rng.randrange(0, 2**31), rng.randrange(10**9)
+        assert clock.pack(message.clock.sec, message.clock.nanosec) == bytes(
+            serialize_message(message))

@@ -1,15 +1,26 @@
-"""Messages taken raw: the numbers a 1 kHz callback needs, without building a message object."""
+"""
+Messages taken and given raw: the numbers a 1 kHz path needs, without a message object.
+
+*Decision* (issue 12): at 1 kHz rclpy's conversion between Python message objects and C
+(a Header, a Time, lists, the names' strings) cost more than the callbacks' own work. The
+readers take the numbers from the CDR bytes, the writers patch them into bytes serialised
+once; both are tested to the bit against rclpy's own serialisation (test_contract).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 import math
+import struct
 
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..contract import float64_multiarray, joint_state_first
+from ..contract import float64_multiarray, joint_state_first, joint_state_layout
+
+_STAMP = struct.Struct('<iI')
+_DOUBLE = struct.Struct('<d')
 
 
 def read_sample(data: bytes) -> tuple[int, int, float, float] | None:
@@ -70,3 +81,45 @@ def read_weights(data: bytes) -> tuple[int, Sequence[float]] | None:
     except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
         return None
     return message.layout.data_offset, message.data
+
+
+class JointStateBytes:
+    """
+    A JointState serialised once; ``pack`` writes a stamp and the first numbers into it.
+
+    The template's names, frame_id and lengths stay; ``pack`` returns the bytes rclpy would
+    serialise for the message with those numbers (what ``Publisher.publish`` sends raw).
+    """
+
+    def __init__(self, template: JointState) -> None:
+        data = bytes(serialize_message(template))
+        layout = joint_state_layout(data)
+        if layout is None:  # rclpy serialises little endian: never
+            raise ValueError('the JointState template does not serialise as little-endian CDR')
+        self._buffer = bytearray(data)
+        self._position, self._velocity, self._effort = layout
+
+    def pack(self, sec: int, nanosec: int, position: float, velocity: float,
+             effort: float) -> bytes:
+        """Return the message's bytes with this stamp and position, velocity, effort [0]."""
+        buffer = self._buffer
+        _STAMP.pack_into(buffer, 4, sec, nanosec)
+        if self._position >= 0:
+            _DOUBLE.pack_into(buffer, self._position, position)
+        if self._velocity >= 0:
+            _DOUBLE.pack_into(buffer, self._velocity, velocity)
+        if self._effort >= 0:
+            _DOUBLE.pack_into(buffer, self._effort, effort)
+        return bytes(buffer)
+
+
+class ClockBytes:
+    """A rosgraph_msgs/Clock as bytes: the encapsulation header, then int32 sec, uint32 nanosec."""
+
+    def __init__(self) -> None:
+        self._buffer = bytearray(b'\x00\x01\x00\x00' + bytes(8))
+
+    def pack(self, sec: int, nanosec: int) -> bytes:
+        """Return the Clock message of this time as CDR bytes."""
+        _STAMP.pack_into(self._buffer, 4, sec, nanosec)
+        return bytes(self._buffer)

@@ -80,6 +80,7 @@ from std_msgs.msg import Float64, Header
 from std_srvs.srv import SetBool
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .measurement import ClockBytes, JointStateBytes
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import executor_for, main_for, realtime_scheduling, spin_once
 from .qos import CLOCK_QOS, SAMPLE_QOS
@@ -244,6 +245,8 @@ class PlantNode(ParameterizedNode):
         self._message.position = [0.0]
         self._message.velocity = [0.0]
         self._message.effort = [0.0]
+        self._sample_bytes = JointStateBytes(self._message)
+        self._clock_bytes = ClockBytes()
         self._publisher = self.create_publisher(JointState, MEASUREMENT, SAMPLE_QOS)
         self._clock_publisher = (self.create_publisher(ClockMessage, CLOCK, CLOCK_QOS)
                                  if self.lockstep else None)
@@ -588,22 +591,23 @@ class PlantNode(ParameterizedNode):
         self._publish_sample(x)
 
     def _publish_sample(self, x: float) -> None:
-        message = self._message
+        message = self._message  # kept up to date: self-sensing and _republish read it
         if self.lockstep:
             nanoseconds = sample_stamp_ns(self.samples, self.dt)  # as the offline loop
-            stamp = message.header.stamp
-            stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
-            self._clock_message.clock = stamp
-            if self._clock_publisher is not None:  # lockstep always has one
-                self._clock_publisher.publish(self._clock_message)
         else:  # on the grid of sample periods from the start, in wall-clock time
             nanoseconds = self._start_wall_ns + self.samples * self._dt_ns
-            stamp = message.header.stamp
-            stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
-        message.position[0] = self.sensor.measure(x)
-        message.velocity[0] = self.rig.velocity
-        message.effort[0] = self._applied
-        self._publisher.publish(message)
+        sec, nanosec = divmod(nanoseconds, 1_000_000_000)
+        stamp = message.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
+        if self.lockstep:
+            self._clock_message.clock = stamp
+            if self._clock_publisher is not None:  # lockstep always has one
+                self._clock_publisher.publish(self._clock_bytes.pack(sec, nanosec))
+        position = message.position[0] = self.sensor.measure(x)
+        velocity = message.velocity[0] = self.rig.velocity
+        effort = message.effort[0] = self._applied
+        # raw: the bytes rclpy would make of the message (measurement.py, tested to the bit)
+        self._publisher.publish(self._sample_bytes.pack(sec, nanosec, position, velocity, effort))
         if self._self_sensor is not None:  # V and I of the period, as a board measures them
             self._publish_self_sensing(self._applied, self._currents[0])
 

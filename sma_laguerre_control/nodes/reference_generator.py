@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Any
 
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .diagnostics import Diagnostics, OK
+from .measurement import JointStateBytes
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import LATCHED_QOS, SAMPLE_QOS
@@ -75,9 +75,9 @@ class ReferenceGeneratorNode(ParameterizedNode):
         # without deserialising the JointState (about 4 % of a composed lockstep run's time).
         self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS, raw=True)
         self._dt_ns = int(round(1e9 / v['sample_rate']))
-        self._stamped: Any = None  # the JointState to publish in lockstep mode
+        self._stamped: JointStateBytes | None = None  # what is published in lockstep mode
         if v['time_mode'] == 'lockstep':
-            self._stamped = JointState(name=['reference'], position=[0.0])
+            self._stamped = JointStateBytes(JointState(name=['reference'], position=[0.0]))
             self._stamped_publisher = self.create_publisher(
                 JointState, REFERENCE_STAMPED, SAMPLE_QOS)
         self._start = math.nan
@@ -103,21 +103,21 @@ class ReferenceGeneratorNode(ParameterizedNode):
             self._start = stamp
         self.elapsed = stamp - self._start
         value = self.profile.value(self.elapsed + self._dt)
-        if self._stamped is not None:
+        stamped = self._stamped
+        if stamped is not None:
             stamp_ns = nanoseconds(sec, nanosec)
             if first:  # the first sample's own reference, which nothing announced before it
-                self._publish_stamped(stamp_ns, self.profile.value(0.0))
-            self._publish_stamped(stamp_ns + self._dt_ns, value)
+                self._publish_stamped(stamped, stamp_ns, self.profile.value(0.0))
+            self._publish_stamped(stamped, stamp_ns + self._dt_ns, value)
         if value != self._message.data:
             self._message.data = value
             self._publisher.publish(self._message)
             self.changes += 1
 
-    def _publish_stamped(self, nanoseconds: int, value: float) -> None:
-        stamp = self._stamped.header.stamp
-        stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
-        self._stamped.position[0] = value
-        self._stamped_publisher.publish(self._stamped)
+    def _publish_stamped(self, stamped: JointStateBytes, nanoseconds: int, value: float) -> None:
+        sec, nanosec = divmod(nanoseconds, 1_000_000_000)
+        # raw: the bytes rclpy would make of the message (measurement.py, tested to the bit)
+        self._stamped_publisher.publish(stamped.pack(sec, nanosec, value, 0.0, 0.0))
 
     def _report(self):
         return OK, 'publishing', {'profile': self.profile.name, 'reference m': self._message.data,
