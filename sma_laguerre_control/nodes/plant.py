@@ -74,6 +74,7 @@ from typing import Any, NamedTuple
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
@@ -82,7 +83,7 @@ from std_srvs.srv import SetBool
 from .diagnostics import Diagnostics, ERROR, OK, WARN
 from .measurement import ClockBytes, JointStateBytes
 from .parameters import ConfigurationError, ParameterizedNode
-from .process import executor_for, main_for, realtime_scheduling, spin_once
+from .process import executor_for, main_for, realtime_scheduling, spin_once, spin_until
 from .qos import CLOCK_QOS, SAMPLE_QOS
 from .schema import Param, SHARED
 from ..contract import (
@@ -283,6 +284,12 @@ class PlantNode(ParameterizedNode):
         self._command_lapsed = False
         self._commanded = False
         self._recorded_ns = -1
+        self._window = 0
+        self._stepping = False
+        """Lockstep, while running: the callbacks take the steps (``_run_lockstep``)."""
+        self._finished = Future()
+        self._sent = 0.0
+        self._said = False
         self._wait_recorder = False
         self.recorder_waits = 0
         self.link: DeviceLink | None = None
@@ -560,9 +567,13 @@ class PlantNode(ParameterizedNode):
         if self._command_lapsed:
             self._command_lapsed = False
             self.get_logger().info('commands are back')
+        if self._stepping:  # lockstep: this answer may complete the sample (_run_lockstep)
+            self._advance()
 
     def _on_progress(self, message: Header) -> None:
         self._recorded_ns = stamp_nanoseconds(message.stamp)
+        if self._stepping:
+            self._advance()
 
     def _answered(self) -> bool:
         return False not in self._fresh  # every channel has its command for this sample
@@ -673,22 +684,58 @@ class PlantNode(ParameterizedNode):
             return
         if not self._wait_for_start(executor):
             return
-        window = self.values['recorder_window']
-        self._wait_recorder = window > 0 and self.count_publishers(RECORDER_PROGRESS) > 0
+        self._run_lockstep(executor)
+
+    def _run_lockstep(self, executor: Any) -> None:
+        """
+        Lockstep: publish sample 0, then step from the callbacks until the duration or a stop.
+
+        *Decision* (issue 12): the plant takes the next step in the callback that completes a
+        sample's answer (``_on_command``, or ``_on_progress`` when it waited for the
+        recorder), while the executor runs every event in between without coming back to
+        this loop (``spin_until_future_complete``, 0.05 s at a time). The loop around
+        ``spin_once`` that this replaces came back to Python after each of the eleven events
+        of a composed sample: a fifth of a composed lockstep run (0.622 against 0.496 ms per
+        sample, three interleaved 20 s pairs). The same samples in the same order (the graph
+        tests, bit for bit). Every 0.05 s the loop looks for a stop, and for a sample left
+        unanswered for ``lockstep_timeout`` (said, and the sample published again).
+        """
+        self._window = self.values['recorder_window']
+        self._wait_recorder = (self._window > 0
+                               and self.count_publishers(RECORDER_PROGRESS) > 0)
         self._fresh[:] = self._unanswered  # nothing before sample 0 answers it
-        self._publish_sample(self.rig.displacement)  # sample 0: the rig at rest
-        sent = monotonic()
-        said = False
-        while spin_once(executor, 0.05):
-            if self._answered() and self._recorder_ready(window):
-                if self._duration and self.samples * self.dt >= self._duration:
-                    break
-                self._apply_and_measure()
-                sent = monotonic()
-                said = False
-            elif monotonic() - sent > self.values['lockstep_timeout']:
-                said = self._say_waiting(said)
-                sent = monotonic()
+        self._finished = Future()
+        self._sent = monotonic()
+        self._said = False
+        self._stepping = True
+        try:
+            self._publish_sample(self.rig.displacement)  # sample 0: the rig at rest
+            while not self._finished.done() and spin_until(executor, self._finished, 0.05):
+                self._watch()
+        finally:
+            self._stepping = False
+
+    def _advance(self) -> None:
+        """Lockstep: take the next step if the sample is answered and the recorder is near."""
+        if self._answered() and self._recorder_ready(self._window):
+            if self._duration and self.samples * self.dt >= self._duration:
+                if not self._finished.done():
+                    self._finished.set_result(True)
+                return
+            self._apply_and_measure()
+            self._sent = monotonic()
+            self._said = False
+
+    def _watch(self) -> None:
+        """Lockstep, every 0.05 s: go on if nothing else will (a recorder left); say a wait."""
+        self._advance()
+        if not self._finished.done() and not self._answered_and_ready() and (
+                monotonic() - self._sent > self.values['lockstep_timeout']):
+            self._said = self._say_waiting(self._said)
+            self._sent = monotonic()
+
+    def _answered_and_ready(self) -> bool:
+        return self._answered() and self._recorder_ready(self._window)
 
     def _run_realtime(self, executor: Any) -> None:
         """

@@ -17,6 +17,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from .parameters import ConfigurationError
 from .schema import usage
@@ -55,6 +56,25 @@ def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
         return False
     try:
         executor.spin_once(timeout_sec=timeout)
+    except Exception:  # noqa: B902 (RCLError is not importable as a public name)
+        if rclpy.ok():
+            raise
+        return False
+    return True
+
+
+def spin_until(executor: Any, future: Future, timeout: float) -> bool:
+    """
+    Spin until ``future`` is done or ``timeout`` s pass; False once a stop is requested.
+
+    Every event that comes in the meantime is run without coming back to Python between
+    them; the callback that completes the future ends the spin. A shutdown by another
+    thread means "stop", as in ``spin_once``.
+    """
+    if stop_requested():
+        return False
+    try:
+        executor.spin_until_future_complete(future, timeout_sec=timeout)
     except Exception:  # noqa: B902 (RCLError is not importable as a public name)
         if rclpy.ok():
             raise
