@@ -99,6 +99,32 @@ def test_single_mcap_file_from_another_writer(tmp_path):
         assert got.as_dict() == pytest.approx(want.as_dict())
 
 
+@pytest.mark.parametrize('case', ['in order', 'log times out of order', 'one file'])
+def test_the_fast_mcap_reading_gives_what_rosbags_reader_gives(tmp_path, case, monkeypatch):
+    """read_bag streams a one-file mcap bag itself; the same signals as rosbags' reader."""
+    if case == 'one file':
+        write_mcap_ros2(tmp_path / 'recorded.mcap')
+        path = tmp_path / 'recorded.mcap'
+    else:
+        items = list(messages())
+        if case == 'log times out of order':  # then rosbags reads it (its heap sorts them)
+            items[10], items[11] = items[11], items[10]
+        path = tmp_path / 'bag'
+        write_bag(path, items)
+    from sma_laguerre_control.analysis import bags
+    taken = []
+    fast_reader = bags._read_mcap_file
+    monkeypatch.setattr(bags, '_read_mcap_file', lambda *a: taken.append(fast_reader(*a))
+                        or taken[-1])
+    fast = analysis.read_bag(path)
+    assert taken == [case != 'log times out of order']
+    monkeypatch.setattr(bags, '_read_mcap_file', lambda *a: False)  # rosbags' reader only
+    slow = analysis.read_bag(path)
+    for name in ('time', 'output', 'applied', 'reference'):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+    assert fast.topics == slow.topics and fast.missing == slow.missing
+
+
 def test_analyze_prints_writes_json_and_plots(tmp_path, capsys):
     write_rosbags(tmp_path / 'bag', StoragePlugin.MCAP)
     code = analyze.main([str(tmp_path / 'bag'), '--json', str(tmp_path / 'c.json'),

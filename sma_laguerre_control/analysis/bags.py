@@ -7,6 +7,7 @@ once, a refused reference (out of band or not finite) is counted and left out.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -145,6 +146,74 @@ def _fast_row(key: str, raw: bytes, stamp: int) -> tuple | None:
     return None if value is None else (stamp * 1e-9, value)
 
 
+def _deserialised_row(reader: Any, key: str, msgtype: str, raw: bytes,
+                      stamp: int) -> tuple | None:
+    """Return read_bag's row of a message rosbags deserialises; None if it is unreadable."""
+    try:
+        m: Any = reader.deserialize(raw, msgtype)
+        if key == 'self_sensing':
+            if not len(m.effort):
+                return None  # no effort
+            return stamp_nanoseconds(m.header.stamp), float(m.effort[0])
+        if key in ('reference_stamped', 'measurement'):
+            if not len(m.position):
+                return None  # no position
+            row: tuple = (stamp_nanoseconds(m.header.stamp), float(m.position[0]))
+            if key == 'measurement':
+                row += (float(m.effort[0]) if len(m.effort) else math.nan,)
+            return row
+        if key == 'weights':
+            offset = m.layout.data_offset
+            sample_time, weight_values = unpack_weights(offset, [float(x) for x in m.data])
+            stamped = offset >= WEIGHTS_OFFSET
+            return [sample_time if stamped else stamp * 1e-9, *weight_values], stamped
+        return stamp * 1e-9, float(m.data)
+    except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
+        return None
+
+
+def _read_mcap_file(path: Path, reader: Any, wanted: list, counts: dict[str, int],
+                    take: Callable[[str, int, bytes], None]) -> bool:
+    """
+    Give ``take`` the wanted messages of a one-file mcap bag in file order; False if not.
+
+    *Decision* (issue 12): rosbags' reader merges the chunks' messages one by one through a
+    heap: 6.6 s of the demo bag's 960 000 messages, where reindex's ``McapSource`` streams
+    them in 1.9 s. Its result is used only where it is rosbags' result: one .mcap file
+    without per-message compression, every record readable, the message count of every
+    topic the bag's summary's, and the log times in order (as a recorder writes them). Any
+    other bag, or one of those checks failing after the reading, returns False: rosbags reads
+    it, and what ``take`` was given is to be dropped.
+    """
+    from rosbags.rosbag2 import Reader
+    from .reindex import McapSource
+    if path.is_dir():
+        files = [p for p in path.iterdir() if p.suffix in ('.mcap', '.db3')]
+        inner = reader.readers[0] if len(reader.readers) == 1 else None
+        if (len(files) != 1 or files[0].suffix != '.mcap' or not isinstance(inner, Reader)
+                or inner.compression_mode not in ('', 'none')):
+            return False
+        file = files[0]
+    elif path.suffix == '.mcap':
+        file = path
+    else:
+        return False
+    types = {c.topic: c.msgtype for c in wanted}
+    seen: dict[str, int] = {}
+    last = -2**63
+    source = McapSource(file)
+    for topic, stamp, raw in source.messages():
+        name = topic.name
+        if stamp < last:
+            return False
+        last = stamp
+        seen[name] = seen.get(name, 0) + 1
+        if types.get(name) == topic.msgtype:
+            take(name, stamp, raw)
+    return not source.problems and not source.malformed and all(
+        seen.get(topic, 0) == count for topic, count in counts.items())
+
+
 def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREMENT,
              reference: str = REFERENCE, command: str = COMMAND, weights: str = WEIGHTS,
              reference_stamped: str = REFERENCE_STAMPED,
@@ -209,38 +278,24 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
                                    f'{EXPECTED_TYPES["measurement"]}')
                 raise BagError(f'{path}: no measurement topic {names["measurement"]} '
                                f'(topics: {", ".join(sorted(counts)) or "none"})')
-            for connection, stamp, raw in reader.messages(connections=wanted):
-                key = key_of[connection.topic]
+            by_topic = {c.topic: c for c in wanted}
+
+            def take(topic: str, stamp: int, raw: bytes) -> None:
+                key = key_of[topic]
                 row = _fast_row(key, raw, stamp)
-                if row is not None:
-                    series[key].append(row)
-                    continue
-                try:
-                    m: Any = reader.deserialize(raw, connection.msgtype)
-                    if key == 'self_sensing':
-                        if not len(m.effort):
-                            raise ValueError('no effort')
-                        row = (stamp_nanoseconds(m.header.stamp), float(m.effort[0]))
-                    elif key in ('reference_stamped', 'measurement'):
-                        if not len(m.position):
-                            raise ValueError('no position')
-                        sample_ns = stamp_nanoseconds(m.header.stamp)
-                        row = (sample_ns, float(m.position[0]))
-                        if key == 'measurement':
-                            row += (float(m.effort[0]) if len(m.effort) else math.nan,)
-                    elif key == 'weights':
-                        offset = m.layout.data_offset
-                        sample_time, weight_values = unpack_weights(
-                            offset, [float(x) for x in m.data])
-                        stamped = offset >= WEIGHTS_OFFSET
-                        row = ([sample_time if stamped else stamp * 1e-9, *weight_values],
-                               stamped)
-                    else:
-                        row = (stamp * 1e-9, float(m.data))
-                except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
-                    unreadable[connection.topic] = unreadable.get(connection.topic, 0) + 1
-                    continue
+                if row is None:
+                    row = _deserialised_row(reader, key, by_topic[topic].msgtype, raw, stamp)
+                    if row is None:
+                        unreadable[topic] = unreadable.get(topic, 0) + 1
+                        return
                 series[key].append(row)
+
+            if not _read_mcap_file(path, reader, wanted, counts, take):
+                for each in series.values():  # (what the fast reader took, if anything)
+                    each.clear()
+                unreadable.clear()
+                for connection, stamp, raw in reader.messages(connections=wanted):
+                    take(connection.topic, stamp, raw)
     except BagError:
         raise
     except Exception as error:  # noqa: B902 (rosbags raises several kinds for broken files)
