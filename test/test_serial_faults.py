@@ -468,6 +468,11 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
     # while another test run shared the two cores
     assert stamps[zero] - before_ns <= 4.5e9 and stamps[zero] - stamps[declared] <= 200 * MS
     assert np.all(efforts[zero:clean] == 0.0)
-    assert np.all(positions[start + 5:clean] == positions[clean - 1])  # (5: in flight)
+    # Stuck from the emulator's fault on, to its end. The samples still in flight when the
+    # test marked the start carry live readings; how many varies with the machine's load (5
+    # allowed for them held on an idle machine; a full run in a slow hour had more): 50, the
+    # 50 ms a sample may take to come in, leaves the rest of the fault (over stuck_time, 2 s).
+    live = np.flatnonzero(positions[start:clean] != positions[clean - 1])
+    assert live.size == 0 or live[-1] < 50, live[-5:]
     values = values_of(back)
     assert int(values['stuck sensor faults']) == 1 and int(values['sensor faults']) == 1
