@@ -119,25 +119,42 @@ def header_stamp(data: bytes) -> tuple[int, int] | None:
 
 _UINT32 = struct.Struct('<I')
 _DOUBLE = struct.Struct('<d')
+_STAMP = struct.Struct('<iI')
 
 
 def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
     """
     Return (sec, nanosec, position[0], effort[0]) of a little-endian CDR JointState, or None.
 
-    NaN for an empty position or effort, as the nodes read a message without one. The layout
-    (XCDR1, aligned from the end of the 4-byte encapsulation header): the header's stamp
-    (int32, uint32) and frame_id (uint32 length with the NUL, the bytes), the names (uint32
-    count, then a uint32 length and the bytes of each, each aligned to 4), then position,
-    velocity and effort (a uint32 count aligned to 4, doubles aligned to 8). None for anything
-    else (big endian, truncated, a count past the end): the caller deserialises it instead.
-    What this returns is what deserialising gives, to the bit (test_contract).
+    NaN for an empty position or effort, as the nodes read a message without one; None for
+    what ``joint_state_layout`` does not read (the caller deserialises it instead). What this
+    returns is what deserialising gives, to the bit (test_contract).
+    """
+    layout = joint_state_layout(data)
+    if layout is None:
+        return None
+    at_position, _at_velocity, at_effort = layout
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return (sec, nanosec,
+            _DOUBLE.unpack_from(data, at_position)[0] if at_position >= 0 else math.nan,
+            _DOUBLE.unpack_from(data, at_effort)[0] if at_effort >= 0 else math.nan)
+
+
+def joint_state_layout(data: bytes) -> tuple[int, int, int] | None:
+    """
+    Return the byte offsets of position[0], velocity[0] and effort[0] in a CDR JointState.
+
+    -1 for an empty one. The layout (XCDR1, aligned from the end of the 4-byte encapsulation
+    header): the header's stamp (int32, uint32) and frame_id (uint32 length with the NUL, the
+    bytes), the names (uint32 count, then a uint32 length and the bytes of each, each aligned
+    to 4), then position, velocity and effort (a uint32 count aligned to 4, doubles aligned to
+    8). None for anything else (big endian, truncated, a count past the end). Read for each
+    raw sample (``joint_state_first``) and once for a template (``JointStateBytes``).
     """
     if len(data) < 16 or data[0] != 0 or data[1] != 1:
         return None
     size = len(data) - 4  # ``at``: an offset into the body, which starts at byte 4
     try:
-        sec, nanosec = struct.unpack_from('<iI', data, 4)
         at = 12 + _UINT32.unpack_from(data, 4 + 8)[0]  # past frame_id
         at = (at + 3) & ~3
         names = _UINT32.unpack_from(data, 4 + at)[0]
@@ -147,52 +164,19 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
         for _ in range(names):
             at = (at + 3) & ~3
             at += 4 + _UINT32.unpack_from(data, 4 + at)[0]
-        position = effort = math.nan
+        offsets = [-1, -1, -1]
         for field in range(3):  # position, velocity, effort
             at = (at + 3) & ~3
             count = _UINT32.unpack_from(data, 4 + at)[0]
             at += 4
             if count:
                 at = (at + 7) & ~7
-                if field == 0:
-                    position = _DOUBLE.unpack_from(data, 4 + at)[0]
-                elif field == 2:
-                    effort = _DOUBLE.unpack_from(data, 4 + at)[0]
+                offsets[field] = 4 + at
                 at += 8 * count
     except struct.error:
         return None
     if at > size:
         return None
-    return sec, nanosec, position, effort
-
-
-def joint_state_layout(data: bytes) -> tuple[int, int, int] | None:
-    """
-    Return the byte offsets of position[0], velocity[0] and effort[0] in a CDR JointState.
-
-    -1 for an empty one; None for what ``joint_state_first`` would not read. For writing a
-    JointState's numbers into a serialised template (``nodes.measurement.JointStateBytes``).
-    """
-    if joint_state_first(data) is None:
-        return None
-    at = 12 + _UINT32.unpack_from(data, 4 + 8)[0]
-    at = (at + 3) & ~3
-    names = _UINT32.unpack_from(data, 4 + at)[0]
-    at += 4
-    for _ in range(names):
-        at = (at + 3) & ~3
-        at += 4 + _UINT32.unpack_from(data, 4 + at)[0]
-    offsets = []
-    for _field in range(3):
-        at = (at + 3) & ~3
-        count = _UINT32.unpack_from(data, 4 + at)[0]
-        at += 4
-        if count:
-            at = (at + 7) & ~7
-            offsets.append(4 + at)
-            at += 8 * count
-        else:
-            offsets.append(-1)
     return offsets[0], offsets[1], offsets[2]
 
 

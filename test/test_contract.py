@@ -61,12 +61,18 @@ def test_what_the_raw_reader_does_not_take_is_none_and_read_sample_falls_back():
 def test_random_bytes_never_raise():
     rng = random.Random(5)
     data = bytes(serialize_message(JointState(name=['a'], position=[1.0], effort=[2.0])))
-    for _ in range(3000):
+    for cut in damaged(data, rng, 3000):
+        joint_state_first(cut)  # None or four numbers, never an exception
+
+
+def damaged(data, rng, count):
+    """Yield ``count`` copies of the bytes cut short anywhere, up to 3 bytes changed in each."""
+    for _ in range(count):
         cut = bytearray(data[:rng.randrange(0, len(data) + 1)])
         for _ in range(rng.randrange(0, 4)):
             if cut:
                 cut[rng.randrange(len(cut))] = rng.randrange(256)
-        joint_state_first(bytes(cut))  # None or four numbers, never an exception
+        yield bytes(cut)
 
 
 def random_multiarray(rng):
@@ -109,13 +115,9 @@ def test_what_the_raw_float64_readers_do_not_take_is_none():
     weights = bytes(serialize_message(Float64MultiArray(
         layout=MultiArrayLayout(dim=[MultiArrayDimension(label='w', size=3, stride=3)],
                                 data_offset=1), data=[0.5, 1.0, 2.0, 3.0])))
-    for _ in range(3000):  # damaged: None or numbers, never an exception
-        cut = bytearray(weights[:rng.randrange(0, len(weights) + 1)])
-        for _ in range(rng.randrange(0, 4)):
-            if cut:
-                cut[rng.randrange(len(cut))] = rng.randrange(256)
-        float64_multiarray(bytes(cut))
-        float64_data(bytes(cut))
+    for cut in damaged(weights, rng, 3000):  # None or numbers, never an exception
+        float64_multiarray(cut)
+        float64_data(cut)
 
 
 def test_the_controller_reads_references_and_weights_raw_as_deserialised():

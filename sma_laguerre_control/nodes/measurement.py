@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 import math
 import struct
+from typing import Any
 
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
@@ -36,9 +37,8 @@ def read_sample(data: bytes) -> tuple[int, int, float, float] | None:
     first = joint_state_first(data)
     if first is not None:
         return first
-    try:
-        message = deserialize_message(data, JointState)
-    except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
+    message = _deserialised(data, JointState)
+    if message is None:
         return None
     stamp = message.header.stamp
     return (stamp.sec, stamp.nanosec,
@@ -56,11 +56,8 @@ def read_reference(data: bytes) -> tuple[int, int, float] | None:
     first = joint_state_first(data)
     if first is not None and first[2] == first[2]:
         return first[0], first[1], first[2]
-    try:
-        message = deserialize_message(data, JointState)
-    except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
-        return None
-    if not len(message.position):
+    message = _deserialised(data, JointState)
+    if message is None or not len(message.position):
         return None
     return message.header.stamp.sec, message.header.stamp.nanosec, message.position[0]
 
@@ -76,11 +73,18 @@ def read_weights(data: bytes) -> tuple[int, Sequence[float]] | None:
     array = float64_multiarray(data)
     if array is not None:
         return array
-    try:
-        message = deserialize_message(data, Float64MultiArray)
-    except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
+    message = _deserialised(data, Float64MultiArray)
+    if message is None:
         return None
     return message.layout.data_offset, message.data
+
+
+def _deserialised(data: bytes, kind: Any) -> Any:
+    """Return the message of type ``kind`` in the bytes, or None: they are no such message."""
+    try:
+        return deserialize_message(data, kind)
+    except Exception:  # noqa: B902 (rclpy raises several kinds for bytes that are no message)
+        return None
 
 
 class JointStateBytes:

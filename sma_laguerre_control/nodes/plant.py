@@ -717,7 +717,7 @@ class PlantNode(ParameterizedNode):
 
     def _advance(self) -> None:
         """Lockstep: take the next step if the sample is answered and the recorder is near."""
-        if self._answered() and self._recorder_ready(self._window):
+        if self._answered_and_ready():
             if self._duration and self.samples * self.dt >= self._duration:
                 if not self._finished.done():
                     self._finished.set_result(True)

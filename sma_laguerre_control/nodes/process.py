@@ -52,15 +52,7 @@ def spin_once(executor: SingleThreadedExecutor, timeout: float) -> bool:
     A shutdown by another thread can land between the check and the wait; the error rclpy then
     raises means "stop", not a failure.
     """
-    if stop_requested():
-        return False
-    try:
-        executor.spin_once(timeout_sec=timeout)
-    except Exception:  # noqa: B902 (RCLError is not importable as a public name)
-        if rclpy.ok():
-            raise
-        return False
-    return True
+    return _spin(executor.spin_once, timeout)
 
 
 def spin_until(executor: Any, future: Future, timeout: float) -> bool:
@@ -68,13 +60,18 @@ def spin_until(executor: Any, future: Future, timeout: float) -> bool:
     Spin until ``future`` is done or ``timeout`` s pass; False once a stop is requested.
 
     Every event that comes in the meantime is run without coming back to Python between
-    them; the callback that completes the future ends the spin. A shutdown by another
-    thread means "stop", as in ``spin_once``.
+    them; the callback that completes the future ends the spin. A shutdown is "stop", as in
+    ``spin_once``.
     """
+    return _spin(executor.spin_until_future_complete, future, timeout)
+
+
+def _spin(spin: Callable[..., Any], *args: Any) -> bool:
+    """Call an executor's spin with ``args``, unless stopped; False once a stop is requested."""
     if stop_requested():
         return False
     try:
-        executor.spin_until_future_complete(future, timeout_sec=timeout)
+        spin(*args)
     except Exception:  # noqa: B902 (RCLError is not importable as a public name)
         if rclpy.ok():
             raise
