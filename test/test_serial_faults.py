@@ -161,6 +161,14 @@ def values_of(status):
     return {kv.key: kv.value for kv in status.values}
 
 
+def stuck_summary(test_probe, start):
+    """Return the readings and inputs since sample ``start`` as text (for a message)."""
+    _, positions, efforts = test_probe.arrays(start)
+    return (f'since the fault: {positions.size} samples, readings '
+            f'{sorted({float(y) for y in positions[-2000:]})} m in the last 2000, input '
+            f'{efforts.min():.3f}..{efforts.max():.3f} V ({efforts[-1]:.3f} V last)\n')
+
+
 def first(values, start, predicate):
     """Return the first index from ``start`` whose value ``predicate`` takes (None: none)."""
     return next((i for i in range(start, len(values)) if predicate(values[i])), None)
@@ -385,49 +393,53 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
 
     The whole loop in realtime (identifier, controller, the plant on the board) tracks 2 mm.
     The guard (core/sample_guard.py) declares a sensor fault once the measurement has been
-    bit-identical for stuck_time (0.5 s) while the input moved by stuck_input (0.5 V): the
-    controller then commands its safe 0 V (effort 0 on the wire) and says so on /diagnostics;
-    once the reading moves again, the commands come back.
+    bit-identical for stuck_time (2 s, config/serial.yaml) while the input moved by stuck_input
+    (0.5 V): the controller then commands its safe 0 V (effort 0 on the wire) and says so on
+    /diagnostics; once the reading moves again, the commands come back.
 
-    The guard needs the input to move while the reading is stuck, and two stuck sensors leave
-    it still (seen here; the test avoids them, the guard does not catch them):
-
-    - stuck at the reference itself, the loop at rest: the law holds its steady input (1.80 V
-      for 6 s, to 0.01 V), for ever. The reference is therefore 2.005 mm, half-way between
-      two readings of the 10 um sensor: a stuck reading is 5 um off it at least.
-    - stuck while the command is at or near its limit (the rise at 3 V before the wire reaches
-      the reference, or tracking at 2.5 V or more): the controller goes to 3 V and stays
-      there; the wire goes to its full stroke until the plant's safety layer cuts it at its
-      estimated temperature limit (4 to 6 s), and only that move trips the guard. The sensor
-      therefore sticks while the input is more than stuck_input away from 0 and 3 V.
+    The guard needs the input to move while the reading is stuck. In this realtime loop the
+    input does not rest while tracking: it swings between 0 and 3 V within half a second
+    (the 10 um sensor, the loop's latency), so where it is when the sensor sticks is chance.
+    A sensor stuck above the reference with the input near 0 V leaves it at 0 V, one stuck
+    below it with the input near 3 V at 3 V: the guard does not see either (README, faults;
+    the plant's over-temperature trip covers the second). Two runs in six failed that way
+    when the test only held the reference. The test therefore does what a user does next
+    when the wire stops answering: it asks for 0.5 mm less for 1 s, then 0.5 mm more. The
+    input goes to both of its limits while the reading stays where it stuck, and the guard
+    must declare the fault within stuck_time of samples of the sticking.
     """
     with board_and_plant(tmp_path, 66, answer=False, nodes=('identifier', 'controller')) as (
             emulator, graph, test_probe):
         reference = test_probe.node.create_publisher(Float64, 'reference', 10)
 
-        def track(seconds, until):
-            """Publish the reference every 0.1 s (as ros2 topic pub) until ``until``."""
+        def track(seconds, until, value=REFERENCE):
+            """Publish ``value`` every 0.1 s (as ros2 topic pub) until ``until``."""
             end = time.monotonic() + seconds
             while time.monotonic() < end:
-                reference.publish(Float64(data=REFERENCE))
+                reference.publish(Float64(data=value))
                 if test_probe.spin(0.1, until):
                     return True
             return False
 
         def tracking():
-            """Return whether the last 0.5 s were at 2 mm, the input now 0.6 V off its limits."""
+            """Return whether the last 0.5 s were at 2 mm."""
             tail = test_probe.samples[-500:]
-            return len(tail) == 500 and all(abs(y - REFERENCE) < 0.05e-3 for _, y, _ in tail) and (
-                all(0.6 <= u <= 2.3 for _, _, u in tail[-20:]))  # (the highest is 2.996 V)
+            return len(tail) == 500 and all(abs(y - REFERENCE) < 0.05e-3 for _, y, _ in tail)
+
+        def faulted():
+            """Return whether the controller said 'sensor fault' since the fault began."""
+            return test_probe.status('controller', start, (ERROR, 'sensor fault'),
+                                     seconds=0.0) is not None
 
         assert track(40.0, tracking), test_probe.history('controller')
         start, before_ns = test_probe.mark()
         emulator.sensor_fault('stuck')
         fault = None
-        if track(15.0, lambda: test_probe.status('controller', start, (ERROR, 'sensor fault'),
-                                                 seconds=0.0)):
+        if (track(1.0, faulted, REFERENCE - 0.5e-3)
+                or track(15.0, faulted, REFERENCE + 0.5e-3)):
             fault = test_probe.status('controller', start, (ERROR, 'sensor fault'))
-        assert fault is not None, test_probe.history('controller') + graph.log_tail('controller')
+        assert fault is not None, (stuck_summary(test_probe, start) + test_probe.history(
+            'controller') + graph.log_tail('controller'))
         track(0.3, lambda: False)  # the safe command holds
         clean, clean_ns = test_probe.mark()
         emulator.sensor_fault(None)
@@ -450,7 +462,10 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
     assert declared is not None, 'the guard, replayed on the samples, declares no fault'
     stamps, positions, efforts = test_probe.arrays()
     published = (declared - start) / ((stamps[declared] - stamps[start]) / MS)
-    zero = first(efforts, declared, lambda u: u == 0.0)  # the safe command on the wire
+    # The safe command on the wire: from the last sample of the fault that was not at 0 V on
+    # (the input also touches 0 V before the guard declares, so not the first 0 V after it)
+    driven_during = np.flatnonzero(efforts[declared:clean] != 0.0)
+    zero = declared + (int(driven_during[-1]) + 1 if driven_during.size else 0)
     on = first(efforts, clean, lambda u: u > 0.0)
     print(f'stuck sensor: tracking {REFERENCE * 1e3:g} mm at '
           f'{np.mean(positions[start - 500:start]) * 1e3:.3f} mm, '
@@ -462,12 +477,13 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
           f'plant published {published:.0%} of the samples meanwhile')
     assert fault.message.endswith(reason) and 'stuck' in reason  # the controller's decision
     assert guard.stuck_faults == 1 and declared < clean
-    # 500 identical samples (stuck_time / dt), counted in those the plant published (about
-    # half of them, on this machine), or more until the input has moved by 0.5 V: about 1 s
-    # (up to 1.6 s seen); then the realtime loop's latency: a few periods, 81 ms seen once
-    # while another test run shared the two cores
-    assert stamps[zero] - before_ns <= 4.5e9 and stamps[zero] - stamps[declared] <= 200 * MS
-    assert np.all(efforts[zero:clean] == 0.0)
+    # 2000 identical samples (stuck_time / dt), counted in those the plant published (85 to
+    # 92 % of them, on this machine): about 2.3 s; then the realtime loop's latency. The
+    # replay counts the samples this probe received and the controller those it received;
+    # each misses a few the other has, so over 2000 samples the two 2000ths lie up to 138 ms
+    # apart (six runs: 0 to 138 ms): 400 ms allowed. From there to the end of the fault, every
+    # sample on the wire is at 0 V (``zero``, above).
+    assert stamps[zero] - before_ns <= 4.5e9 and stamps[zero] - stamps[declared] <= 400 * MS
     # Stuck from the emulator's fault on, to its end. The samples still in flight when the
     # test marked the start carry live readings; how many varies with the machine's load (5
     # allowed for them held on an idle machine; a full run in a slow hour had more): 50, the
