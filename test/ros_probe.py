@@ -9,12 +9,21 @@ from rclpy.executors import SingleThreadedExecutor
 
 
 @contextmanager
-def probe(domain_id):
-    """Yield (node, spin) on the domain: a node of this test process, outside the package."""
+def probe(domain_id, events=False):
+    """
+    Yield (node, spin) on the domain: a node of this test process, outside the package.
+
+    ``events``: spin on rclpy's EventsExecutor, which takes a third of the CPU per message of
+    the SingleThreadedExecutor (for a probe that shares the process with a realtime emulator).
+    """
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node('probe', context=context)
-    executor = SingleThreadedExecutor(context=context)
+    if events:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor(context=context)
+    else:
+        executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
 
     def spin(seconds, until=None):

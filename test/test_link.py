@@ -288,3 +288,28 @@ def test_the_command_line_emulator(tmp_path):
             process.kill()
             process.wait()
     assert not port.exists()
+
+
+@pytest.mark.parametrize('catch_up', [False, True])
+def test_a_late_realtime_emulator_skips_or_catches_up_the_periods_it_missed(catch_up):
+    """
+    The emulator's thread held up for 30 ms: periods skipped, or (``catch_up``) sent late.
+
+    Without ``catch_up`` the host sees a gap in the sequence (lost samples); with it, every
+    sample, in order, and the late ones count towards no command timeout.
+    """
+    config = DeviceConfig(sample_rate_hz=1000)
+    with Emulator('single_wire', 'realtime', seed=3, config=config,
+                  catch_up=catch_up) as emulator:
+        with DeviceLink(emulator.calibration, silence_timeout=DEATH) as link:
+            link.open(emulator.path)
+            answer(link, 20, 20000)
+            emulator.at(emulator.ticks + 5, lambda: time.sleep(0.03))  # on its thread
+            readings = answer(link, 150, 20000)
+    sequences = [r.sequence for r in readings]
+    gaps = [b - a for a, b in zip(sequences, sequences[1:]) if b - a != 1]
+    if catch_up:
+        assert gaps == [] and emulator.skipped == 0, gaps
+        assert all(Status.TIMEOUT not in r.status for r in readings)
+    else:
+        assert max(gaps) >= 25 and emulator.skipped >= 25 and link.stats.lost >= 25, gaps

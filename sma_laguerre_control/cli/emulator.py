@@ -63,6 +63,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='the sensor fault starts after N samples (default: 0)')
     parser.add_argument('--protocol-version', type=count, default=None, metavar='V',
                         help='speak another protocol version (to test a host refusing it)')
+    parser.add_argument('--catch-up', action='store_true',
+                        help='realtime: send the samples of the periods a busy host made this '
+                             'emulator miss, late, instead of skipping them (lost samples)')
     args = parser.parse_args(argv)
     if not 1 <= args.rate <= 0xFFFF:
         parser.error(f'argument --rate: {args.rate} is not in 1..65535')
@@ -86,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         rig = cli.load_rig(args.rig)
         emulator = Emulator(str(rig.path), args.mode, link=args.link, seed=args.seed,
-                            config=config)
+                            config=config, catch_up=args.catch_up)
     except ScenarioError as error:
         return cli.fail('emulator', error)
     except OSError as error:

@@ -251,6 +251,10 @@ def counts(value: float, per_count: float, bits: int, offset: float = 0.0) -> in
     return max(0, min((1 << bits) - 1, round((value - offset) / per_count)))
 
 
+CATCH_UP_LIMIT = 100
+"""Realtime with ``catch_up``: the most missed periods sent late at once (0.1 s at 1 kHz)."""
+
+
 @dataclass
 class _Faults:
     corrupt_rate: float = 0.0
@@ -280,16 +284,27 @@ class Emulator:
     calibration:
         The scaling of the readings (default: 10 um per count from -1 mm, 5 V and 1 A full
         scale of the ADC).
+    catch_up:
+        Realtime: when the emulator's thread comes late (the host busy), send a sample for
+        each period it missed, in order, as a board (with a processor of its own) would have
+        sent them on time; up to ``CATCH_UP_LIMIT`` periods, the rest skipped. The periods sent
+        late do not count towards the board's command timeout. Default: skip
+        them all, so that the host sees them lost on the line, as from a board that missed
+        its ticks. *Decision* (2026-12-17): the fault tests catch up. Sharing a slow host with
+        the plant, the identifier and the controller, this thread missed 2 to 6 % of its
+        ticks, in bursts of more than 20 in 100, and the plant rightly cut the wire for a
+        line fault the test had not injected.
 
     """
 
     def __init__(self, rig: str = 'single_wire', mode: str = 'realtime', *,
                  link: str | os.PathLike[str] | None = None, seed: int = 0,
                  config: DeviceConfig | None = None, supply_voltage: float | None = None,
-                 calibration: Calibration | None = None) -> None:
+                 calibration: Calibration | None = None, catch_up: bool = False) -> None:
         if mode not in MODES:
             raise ValueError(f'mode must be one of {", ".join(MODES)}, got {mode!r}')
         self.mode = mode
+        self.catch_up = catch_up
         self.rig_description = load_rig(rig)
         self.rig: SingleWire | AntagonisticPair = self.rig_description.build(seed)
         self.sensor: Sensor = self.rig_description.make_sensor(seed)
@@ -304,6 +319,8 @@ class Emulator:
         self.period = 1.0 / self.config.sample_rate_hz
         self.ticks = 0
         """Ticks so far (samples sent, over resets)."""
+        self.skipped = 0
+        """Realtime: periods that came and went without a sample (the thread late)."""
         self.bytes_dropped = 0
         """Bytes the host did not take in time (the pty buffer full)."""
         self.received: list[object] = []
@@ -381,8 +398,17 @@ class Emulator:
                 if now >= next_tick:
                     missed = int((now - next_tick) / self.period)
                     next_tick += (missed + 1) * self.period
-                    self.device.sequence = (self.device.sequence + missed) & 0xFFFF
-                    self._tick(periods=missed + 1)
+                    sent = min(missed, CATCH_UP_LIMIT) if self.catch_up else 0
+                    for _ in range(sent):  # each on its own period, in order
+                        missed_commands = self.device.missed
+                        self._tick()
+                        # (not counted towards the command timeout: the host could not
+                        # answer a sample that was not sent)
+                        self.device.missed = missed_commands
+                    skipped = missed - sent
+                    self.skipped += skipped
+                    self.device.sequence = (self.device.sequence + skipped) & 0xFFFF
+                    self._tick(periods=skipped + 1)
             elif self._answered or self._credits:
                 if not self._answered:
                     self._credits -= 1
