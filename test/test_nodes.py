@@ -60,7 +60,7 @@ def lockstep_run(graph, names, plant_params, listeners, wall_limit):
 
 
 def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
-    """A reference published by another process is tracked: within 2 % after 30 s (r = 0)."""
+    """A reference published by another process is tracked: within 2 % after 15 s (r = 0)."""
     domain = 111
     bag = tmp_path / 'bag'
     with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \
@@ -70,7 +70,7 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
                                  'use_sim_time': True})
         for name in ('identifier', 'controller'):
             graph.start(name, {'time_mode': 'lockstep'})
-        plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 30.0,
+        plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 15.0,
                                       'wait_for_subscribers': 3, 'start_delay': 1.0})
         deadline = time.monotonic() + 240.0
         while plant.poll() is None and time.monotonic() < deadline:
@@ -83,13 +83,13 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
     for topic in ('/reference', '/joint_states', '/voltage_command', '/laguerre_weights',
                   '/diagnostics'):
         assert signals.topics.get(topic, 0) > 0, topic
-    assert signals.topics['/joint_states'] == 30_001  # every sample, none lost
+    assert signals.topics['/joint_states'] == 15_001  # every sample, none lost
     # rig A without a generator: the optional default topics are absent, and that is no warning
     recorder = diagnostic_statuses(bag, 'recorder')
     assert recorder and recorder[-1].level == 0, recorder[-1].message  # OK (an int in rosbags)
     assert np.all((signals.applied >= 0.0) & (signals.applied <= 3.0))
-    final = float(np.mean(signals.output[signals.time > 29.0]))
-    print(f'rig A over ROS: {final * 1e3:.4f} mm after 30 s for a 2 mm reference')
+    final = float(np.mean(signals.output[signals.time > 14.0]))  # (rig A settles in 4.5 s)
+    print(f'rig A over ROS: {final * 1e3:.4f} mm after 15 s for a 2 mm reference')
     assert final == pytest.approx(0.002, rel=0.02)
     # Recorder to analyze, end to end.
     assert analyze.main([str(bag), '--json', str(tmp_path / 'criteria.json'),
