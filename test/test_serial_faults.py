@@ -44,6 +44,14 @@ PWM_STEP = 4.0 / 255
 """One step of the emulated board's 8-bit PWM on its 4 V supply (1 V drives 64 / 255 of it)."""
 MS = 1_000_000
 """A millisecond in ns: the sample period (1 kHz)."""
+BACK = ((OK,), (WARN, 'the board timed out'))
+"""
+The plant's status once a fault has cleared: OK, or the WARN of a board that timed out within
+the last second. On a loaded machine (two CPU-bound processes beside the test) the host's
+answer came later than the board's 20 periods at least once a second, for a while, after the
+fault had gone and the commands were back on the wire; that WARN is the load's, not the
+fault's, and it is what a user sees on such a machine.
+"""
 REFERENCE = 2.005e-3
 """The stuck-sensor test's reference, m: 2 mm, half-way between two readings (10 um each)."""
 
@@ -187,6 +195,11 @@ def zero_from(efforts, start, end):
     return start + (int(driven_then[-1]) + 1 if driven_then.size else 0)
 
 
+def again(status):
+    """Return how a status of ``BACK`` reads in the prints."""
+    return 'OK again' if status.level == OK else f'again {status.message!r}'
+
+
 def first(values, start, predicate):
     """Return the first index from ``start`` whose value ``predicate`` takes (None: none)."""
     return next((i for i in range(start, len(values)) if predicate(values[i])), None)
@@ -253,7 +266,7 @@ def test_a_pulled_cable_is_device_lost_and_the_node_reconnects_when_plugged_back
         plugged_ns = time.time_ns()
         test_probe.stack.callback(board(test_probe.link).stop)
         assert test_probe.driving(), graph.log_tail('plant')
-        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        back = test_probe.status('plant', len(test_probe.samples), *BACK, seconds=20.0)
         assert back is not None, test_probe.history('plant')
     stamps, _, efforts = test_probe.arrays()
     assert np.all(np.diff(stamps) > 0), 'a sample published again, or stamps going back'
@@ -264,10 +277,11 @@ def test_a_pulled_cable_is_device_lost_and_the_node_reconnects_when_plugged_back
     stamps, efforts = stamps[out:], efforts[out:]
     assert stamps[0] > plugged_ns  # the new device's (the stamps are wall-clock time)
     one = first(efforts, 0, driven)
+    assert one is not None, 'no sample at 1 V from the new device'
     assert efforts[0] == 0.0 and np.all(efforts[:one] == 0.0)  # a fresh device: duty 0
     print(f'pulled cable: {lost.message!r}; plugged back: the first sample '
           f'{ms(stamps[0] - plugged_ns):.0f} ms after, {one} at 0 V, 1 V '
-          f'{ms(stamps[one] - plugged_ns):.0f} ms after; OK again')
+          f'{ms(stamps[one] - plugged_ns):.0f} ms after; {again(back)}')
     assert int(values_of(back)['reconnects']) >= 1 and values_of(back)['connected'] == 'True'
     log = graph.log_tail('plant', 10_000)
     assert 'device lost' in log and 'device back on' in log, log
@@ -280,13 +294,13 @@ def test_a_device_reset_drives_0_v_and_the_commands_resume(tmp_path):
         emulator.reset()
         assert test_probe.until_sample(lambda stamp, y, u: u == 0.0)
         assert test_probe.driving(), graph.log_tail('plant')
-        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        back = test_probe.status('plant', len(test_probe.samples), *BACK, seconds=20.0)
         assert back is not None, test_probe.history('plant')
     stamps, _, efforts = test_probe.arrays(start)
     zero = first(efforts, 0, lambda u: u == 0.0)
     one = first(efforts, zero, driven)
     print(f'device reset: 0 V {ms(stamps[zero] - before_ns):.0f} ms after the last sample '
-          f'before it, 1 V {ms(stamps[one] - stamps[zero]):.0f} ms after that; OK again')
+          f'before it, 1 V {ms(stamps[one] - stamps[zero]):.0f} ms after that; {again(back)}')
     assert 0 < stamps[zero] - before_ns <= 100 * MS
     assert np.all(np.diff(test_probe.arrays()[0]) > 0)  # the stamps go on across the reset
     assert values_of(back)['device resets'] == '1'  # the device's count of resets
@@ -306,7 +320,7 @@ def test_corrupted_bytes_cut_the_wire_until_the_line_is_clean(tmp_path):
         clean, clean_ns = test_probe.mark()
         emulator.corrupt(0.0)
         assert test_probe.driving(), graph.log_tail('plant')
-        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        back = test_probe.status('plant', len(test_probe.samples), *BACK, seconds=20.0)
         assert back is not None, test_probe.history('plant')
     stamps, _, efforts = test_probe.arrays()
     # 0 V for as long as the line loses samples: from the start of the last run of 0 V before
@@ -317,7 +331,7 @@ def test_corrupted_bytes_cut_the_wire_until_the_line_is_clean(tmp_path):
     one = first(efforts, clean, driven)
     print(f'corrupted bytes: 0 V {ms(stamps[zero] - before_ns):.0f} ms after the last sample '
           f'before, {cut.message!r}; 1 V {ms(stamps[one] - clean_ns):.0f} ms after the line '
-          'was clean; OK again')
+          f'was clean; {again(back)}')
     assert stamps[zero] - before_ns <= 300 * MS
     assert stamps[clean - 1] - stamps[zero] >= 250 * MS  # through the 0.3 s waited, at least
     assert int(values_of(back)['line faults']) >= 1
@@ -336,7 +350,7 @@ def test_a_sensor_out_of_range_is_nan_and_0_v_until_20_good_samples(tmp_path, fa
         clean, _ = test_probe.mark()
         emulator.sensor_fault(None)
         assert test_probe.driving(), graph.log_tail('plant')
-        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        back = test_probe.status('plant', len(test_probe.samples), *BACK, seconds=20.0)
         assert back is not None, test_probe.history('plant')
     stamps, positions, efforts = test_probe.arrays()
     nan = first(positions, start, np.isnan)
@@ -345,7 +359,7 @@ def test_a_sensor_out_of_range_is_nan_and_0_v_until_20_good_samples(tmp_path, fa
     one = first(efforts, last_nan, driven)
     print(f'sensor {fault}: NaN {ms(stamps[nan] - before_ns):.0f} ms after the last sample '
           f'before, 0 V {ms(stamps[zero] - stamps[nan]):.0f} ms after the first NaN; 1 V '
-          f'{ms(stamps[one] - stamps[last_nan]):.0f} ms after the last NaN; OK again')
+          f'{ms(stamps[one] - stamps[last_nan]):.0f} ms after the last NaN; {again(back)}')
     assert np.all(np.isfinite(positions[:nan])) and np.all(np.isnan(positions[nan:last_nan + 1]))
     # By the plant's answer to the NaN sample: 3-11 ms seen, 21 ms once on a slow host (the
     # plant behind the board by a few samples, answering older ones with 1 V meanwhile)
@@ -370,7 +384,8 @@ def test_a_stalled_host_lets_the_board_time_out(tmp_path):
         device, ticks = emulator.device, []
 
         def record():  # on the emulator's thread, once each sample is sent
-            ticks.append((time.monotonic(), device.closed_duty[0], len(emulator.received)))
+            ticks.append((time.monotonic(), device.closed_duty[0], len(emulator.received),
+                          device.sequence, emulator.caught_up))
             if len(ticks) < 1500:
                 emulator.at(emulator.ticks + 1, record)
 
@@ -389,10 +404,16 @@ def test_a_stalled_host_lets_the_board_time_out(tmp_path):
         said = test_probe.status('plant', start, (WARN, 'the board timed out'),
                                  (ERROR, 'the line lost'))
         assert said is not None, test_probe.history('plant')
-        back = test_probe.status('plant', len(test_probe.samples), (OK,), seconds=20.0)
+        # The board's timeout is this test's fault: its WARN says "within the last second", so
+        # a status of BACK counts from 1.5 s after the resume (a later WARN is the load's)
+        test_probe.spin(1.5)
+        back = test_probe.status('plant', len(test_probe.samples), *BACK, seconds=20.0)
         assert back is not None, test_probe.history('plant')
     # The board's view: the longest run of ticks without a message from the host is the stall
-    times, duties, heard = (np.array(column) for column in zip(*ticks))
+    # (the sequence counts the periods: a late emulator catching up sends several samples
+    # before this record's next request is served, so a record may stand for several ticks;
+    # the periods it sent late count towards no command timeout, Emulator.catch_up)
+    times, duties, heard, sequences, late = (np.array(column) for column in zip(*ticks))
     bounds = np.concatenate(([0], np.flatnonzero(np.diff(heard)) + 1, [heard.size]))
     run = int(np.argmax(np.diff(bounds)))
     taken, heard_again = bounds[run], bounds[run + 1]  # the ticks after each message
@@ -403,27 +424,32 @@ def test_a_stalled_host_lets_the_board_time_out(tmp_path):
     stamps, _, efforts = test_probe.arrays(stall - 1)
     since = stamps - stamps[0]
     inside = (since > 25 * MS) & (since <= (resumed - stopped) * 1e9)
-    print(f'stalled host: the board held the last command for {zero - taken - 2} more periods,'
+    held = int(sequences[zero] - sequences[taken]) & 0xFFFF  # periods, from the last message
+    caught = int(late[zero] - late[taken])  # of which sent late: they may or may not count
+    print(f'stalled host: the board held the last command for {held - 2} more periods,'
           f' 0 V in its sample {1e3 * (times[zero] - times[taken]):.0f} ms after that command; '
           f'{np.count_nonzero(inside)} sample(s) published stamped inside the stall (from '
           f'{ms(since[inside].min()) if inside.any() else 0:.0f} to '
           f'{ms(since[inside].max()) if inside.any() else 0:.0f} ms), effort '
           f'{sorted({float(u) for u in efforts[inside]})} V; 1 V '
-          f'{1e3 * (times[on] - resumed):.0f} ms after the resume; {said.message!r}; OK again')
+          f'{1e3 * (times[on] - resumed):.0f} ms after the resume; {said.message!r}; '
+          f'{again(back)}')
     runs = [(f'{times[a] - stopped:+.3f} s', int(b - a)) for a, b in zip(bounds[:-1], bounds[1:])
             if b - a > 5]
     assert taken > 0 and times[taken] < stopped + 0.05 and times[heard_again] > resumed, (
         f'runs of ticks without a message (start from the stop, ticks): {runs}; '
         f'{len(ticks)} ticks recorded from {times[0] - stopped:+.3f} s to '
         f'{times[-1] - stopped:+.3f} s; resumed {resumed - stopped:+.3f} s')
-    assert zero - taken == timeout + 2  # the ticks of the firmware's rule, each recorded
+    # The periods of the firmware's rule, exactly when the emulator kept time; a record taken
+    # after a catch-up reads the counters after it, so then only within what it caught up
+    assert timeout + 2 <= held <= timeout + 2 + caught, (held, caught)
     assert np.all(duties[taken:zero] > 0) and np.all(duties[zero:heard_again] == 0)
     # Published stamped inside the stall: the board's last 1 V periods, then 0 V to the end of
     # the stall, never 1 V again before the host is back. (Not "0 V from 25 ms on": that holds
     # only if the plant was current when it stopped; on a slow host it was a few samples
     # behind the board, which then held the command for 20 periods from a later sample on.)
-    held = efforts[inside]
-    assert held.size and held[-1] == 0.0 and np.all(np.diff(held) <= 0.0), held
+    stalled = efforts[inside]
+    assert stalled.size and stalled[-1] == 0.0 and np.all(np.diff(stalled) <= 0.0), stalled
 
 
 def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):

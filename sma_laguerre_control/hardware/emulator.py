@@ -321,6 +321,8 @@ class Emulator:
         """Ticks so far (samples sent, over resets)."""
         self.skipped = 0
         """Realtime: periods that came and went without a sample (the thread late)."""
+        self.caught_up = 0
+        """Realtime with ``catch_up``: samples sent late for the periods the thread missed."""
         self.bytes_dropped = 0
         """Bytes the host did not take in time (the pty buffer full)."""
         self.received: list[object] = []
@@ -405,6 +407,7 @@ class Emulator:
                         # (not counted towards the command timeout: the host could not
                         # answer a sample that was not sent)
                         self.device.missed = missed_commands
+                    self.caught_up += sent
                     skipped = missed - sent
                     self.skipped += skipped
                     self.device.sequence = (self.device.sequence + skipped) & 0xFFFF
