@@ -29,6 +29,7 @@ from sma_laguerre_control.contract import joint_state_first
 from sma_laguerre_control.core.sample_guard import FAULT, for_rig, SampleGuard
 from sma_laguerre_control.hardware.emulator import Emulator
 from sma_laguerre_control.nodes.graph import Graph
+from sma_laguerre_control.nodes.process import realtime_scheduling
 from std_msgs.msg import Float64
 from test_serial_node import serial_params
 
@@ -86,9 +87,8 @@ def board(link):
     emulator = Emulator('single_wire', 'realtime', link=link, catch_up=True)
     policy, param = os.sched_getscheduler(0), os.sched_getparam(0)  # on Linux, this thread's
     nice = os.getpriority(os.PRIO_PROCESS, 0)
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(60))  # the thread inherits it
-    except OSError:
+    _, refused = realtime_scheduling(60)  # the plant's own call; the thread inherits it
+    if refused:
         try:
             os.setpriority(os.PRIO_PROCESS, 0, -10)
         except OSError:

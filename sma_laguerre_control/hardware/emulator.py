@@ -402,12 +402,7 @@ class Emulator:
                     next_tick += (missed + 1) * self.period
                     sent = min(missed, CATCH_UP_LIMIT) if self.catch_up else 0
                     for _ in range(sent):  # each on its own period, in order
-                        missed_commands = self.device.missed
-                        self._tick()
-                        # (not counted towards the command timeout: the host could not
-                        # answer a sample that was not sent)
-                        self.device.missed = missed_commands
-                    self.caught_up += sent
+                        self._late_tick()
                     skipped = missed - sent
                     self.skipped += skipped
                     self.device.sequence = (self.device.sequence + skipped) & 0xFFFF
@@ -515,6 +510,13 @@ class Emulator:
                     isinstance(message, Command)
                     and message.sequence == (self.device.sequence - 1) & 0xFFFF):
                 self._answered = True
+
+    def _late_tick(self) -> None:
+        """Send a missed period's sample late (``catch_up``); no count towards the timeout."""
+        missed_commands = self.device.missed  # the host could not answer a sample not sent
+        self._tick()
+        self.device.missed = missed_commands
+        self.caught_up += 1
 
     def _tick(self, periods: int = 1, first: bool = False) -> None:
         device, config, rig = self.device, self.config, self.rig
