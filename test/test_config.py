@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+from sma_laguerre_control.nodes.composed import node_class
 from sma_laguerre_control.nodes.graph import executable
 from sma_laguerre_control.nodes.schema import Param, usage
 from sma_laguerre_control.nodes.settings import node_params, render_config
@@ -56,7 +57,7 @@ def test_help_lists_every_parameter_as_declared(node):
     done = subprocess.run([executable(node), '--help'], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 0, done.stderr
-    module = sys.modules[f'sma_laguerre_control.nodes.{node}']
+    module = sys.modules[node_class(node).__module__]  # the node's own module
     assert done.stdout.strip() == usage(module.__doc__ or '', params).strip()
     for p in params:
         assert p.help_line() in done.stdout.splitlines(), p.name

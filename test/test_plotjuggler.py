@@ -25,7 +25,7 @@ FIELDS = {  # what PlotJuggler's ROS 2 parser names the numbers of each message 
 def published():
     """Return {topic resolved in the root namespace: message class name} from the nodes' code."""
     topics = {}
-    for path in sorted(NODES.glob('*.py')):
+    for path in sorted(NODES.rglob('*.py')):
         for node in ast.walk(ast.parse(path.read_text())):
             if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
                     and node.func.attr == 'create_publisher'):
@@ -42,7 +42,7 @@ def joint_names():
     """Return the joint names the package puts in JointState messages, from the code."""
     from sma_laguerre_control.nodes.plant import WIRING
     names = {wiring.name for wiring in WIRING.values()}
-    for path in sorted(NODES.glob('*.py')):  # JointState(name=['reference'], ...)
+    for path in sorted(NODES.rglob('*.py')):  # JointState(name=['reference'], ...)
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'JointState':
                 for keyword in node.keywords:

@@ -45,7 +45,7 @@ import threading
 import time
 import tty
 
-from .link import Calibration
+from .link import Calibration, SUPPLY_VOLTAGE
 from .protocol import (
     Command, DUTY_FULL, encode, FrameReader, Hello, Identify, MAX_CHANNELS, Measures,
     NOT_MEASURED, PROTOCOL_VERSION, Sample, Status)
@@ -54,8 +54,6 @@ from ..plant.sensor import Sensor
 from ..scenario.rigs import load_rig
 
 MODES = ('realtime', 'lockstep')
-SUPPLY_VOLTAGE = 4.0
-"""The emulated board's supply, V: its maximum duty (75 %) drives 3.0 V, the rigs' limit."""
 SENSOR_FAULTS = ('stuck', 'low', 'high')
 
 

@@ -40,6 +40,9 @@ from .protocol import (
 
 BAUD = 1_000_000
 """The line's rate (docs/protocol.md, "Link")."""
+SUPPLY_VOLTAGE = 4.0
+"""The shipped board's wire supply, V: its maximum duty (75 %, firmware/config.h) drives 3.0 V,
+the rigs' limit (docs/hardware.md, "Wiring")."""
 
 
 class LinkError(RuntimeError):
