@@ -28,7 +28,8 @@
 #define TIMEOUT_PERIODS 20U         /* hold a duty this many periods at most, then 0 */
 #endif
 #ifndef HIGH_POWER_DUTY
-#define HIGH_POWER_DUTY 45056U      /* 68.75 % (2.75 V of a 4 V supply): above it is high power ... */
+/* 68.75 % (2.75 V of a 4 V supply): above it is high power ... */
+#define HIGH_POWER_DUTY 45056U
 #endif
 #ifndef HIGH_POWER_MS
 #define HIGH_POWER_MS 8000UL        /* ... for at most this long, net of the time below it */

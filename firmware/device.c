@@ -45,19 +45,7 @@ void sma_device_identify(const sma_device *device, sma_message *identify)
     sma_identify *m = &identify->as.identify;
     identify->type = SMA_IDENTIFY;
     m->version = SMA_PROTOCOL_VERSION;
-    m->firmware[0] = config->firmware[0];
-    m->firmware[1] = config->firmware[1];
-    m->firmware[2] = config->firmware[2];
-    m->sample_rate_hz = config->sample_rate_hz;
-    m->channels = config->channels;
-    m->measures = config->measures;
-    m->adc_bits = config->adc_bits;
-    m->pwm_bits = config->pwm_bits;
-    m->max_duty = config->max_duty;
-    m->command_timeout_periods = config->timeout_periods;
-    m->high_power_duty = config->high_power_duty;
-    m->high_power_periods = config->high_power_periods;
-    m->overcurrent_counts = config->overcurrent_counts;
+    m->board = config->board;
 }
 
 /* Whether a command answering the sample `sequence` is accepted now. */
@@ -65,11 +53,11 @@ static int command_accepted(const sma_device *device, const sma_command *command
 {
     uint16_t last_sent = (uint16_t)(device->sequence - 1u);
     uint16_t age = (uint16_t)(last_sent - command->sequence);
-    if (!device->greeted || !device->sent || command->channels != device->config->channels) {
+    if (!device->greeted || !device->sent || command->channels != device->config->board.channels) {
         return 0;
     }
     /* Not from the future, not older than the hold limit ... */
-    if (age > device->config->timeout_periods) {
+    if (age > device->config->board.command_timeout_periods) {
         return 0;
     }
     /* ... and newer than the newest accepted one. */
@@ -140,7 +128,7 @@ void sma_device_tick(sma_device *device)
         device->missed++;
     }
     device->fresh = 0;
-    if (!device->have_command || device->missed > config->timeout_periods) {
+    if (!device->have_command || device->missed > config->board.command_timeout_periods) {
         flags |= SMA_STATUS_TIMEOUT;
     } else if (!device->sent ||
                device->command_sequence != (uint16_t)(device->sequence - 1u)) {
@@ -149,19 +137,19 @@ void sma_device_tick(sma_device *device)
     for (c = 0; c < SMA_MAX_CHANNELS; c++) {
         uint16_t requested = 0;
         uint16_t duty;
-        if (c < config->channels && !(flags & SMA_STATUS_TIMEOUT)) {
+        if (c < config->board.channels && !(flags & SMA_STATUS_TIMEOUT)) {
             requested = device->command_duty[c];
         }
         duty = requested;
-        if (duty > config->max_duty) {
-            duty = config->max_duty;
+        if (duty > config->board.max_duty) {
+            duty = config->board.max_duty;
             flags |= SMA_STATUS_DUTY_LIMITED;
         }
-        if (duty > config->high_power_duty) {
+        if (duty > config->board.high_power_duty) {
             /* The count is of periods driven above the threshold: a cut one is not. */
             if (device->high_power_cut[c]) {
                 /* stays cut */
-            } else if (device->high_power[c] < config->high_power_periods) {
+            } else if (device->high_power[c] < config->board.high_power_periods) {
                 device->high_power[c]++;
             } else {
                 device->high_power_cut[c] = 1;
@@ -211,7 +199,7 @@ void sma_device_sample(sma_device *device, uint16_t position, sma_message *sampl
     m->sequence = device->sequence;
     m->status = status;
     m->position = position;
-    m->channels = config->channels;
+    m->channels = config->board.channels;
     for (c = 0; c < SMA_MAX_CHANNELS; c++) {
         m->duty[c] = device->closed_duty[c];
         m->voltage[c] = device->closed_voltage[c];
@@ -225,13 +213,13 @@ uint8_t sma_device_measured(sma_device *device, const uint16_t *voltage,
                             const uint16_t *current)
 {
     const sma_config *config = device->config;
+    const uint16_t limit = config->board.overcurrent_counts;
     uint8_t cut = 0;
     uint8_t c;
-    for (c = 0; c < config->channels; c++) {
+    for (c = 0; c < config->board.channels; c++) {
         device->voltage[c] = voltage[c];
         device->current[c] = current[c];
-        if (current[c] != SMA_NOT_MEASURED && config->overcurrent_counts != SMA_NOT_MEASURED &&
-            current[c] > config->overcurrent_counts) {
+        if (current[c] != SMA_NOT_MEASURED && limit != SMA_NOT_MEASURED && current[c] > limit) {
             if (device->duty[c] != 0) {
                 cut |= (uint8_t)(1u << c);
             }

@@ -11,9 +11,9 @@
  * frame the reader completes, and says when an IDENTIFY must be sent.
  *
  * Limits, per channel:
- * - command timeout: a command is held for at most timeout_periods ticks without a newer one,
- *   then the duty is 0 (TIMEOUT) until a command is accepted; before the first command after
- *   a reset or a HELLO, the duty is 0;
+ * - command timeout: a command is held for at most command_timeout_periods ticks without a
+ *   newer one, then the duty is 0 (TIMEOUT) until a command is accepted; before the first
+ *   command after a reset or a HELLO, the duty is 0;
  * - max_duty: a higher duty is clamped (DUTY_LIMITED);
  * - high power: each period driven above high_power_duty adds one to a count, each period at
  *   or below it takes one off (down to 0); a period above it that would take the count past
@@ -31,17 +31,7 @@
 #include "protocol.h"
 
 typedef struct {
-    uint8_t firmware[3];
-    uint16_t sample_rate_hz;
-    uint8_t channels;
-    uint8_t measures;
-    uint8_t adc_bits;
-    uint8_t pwm_bits;
-    uint16_t max_duty;
-    uint16_t timeout_periods;
-    uint16_t high_power_duty;
-    uint16_t high_power_periods;
-    uint16_t overcurrent_counts;  /* SMA_NOT_MEASURED: no over-current check */
+    sma_board board;              /* what IDENTIFY reports */
     uint16_t position_min;        /* a position reading below this or above position_max */
     uint16_t position_max;        /* sets SENSOR_RANGE */
 } sma_config;

@@ -21,13 +21,13 @@ static int checks;
     } while (0)
 
 static const sma_config config = {
-    {0, 1, 0}, 1000, 2, 7, 10, 8,
-    50000,  /* max_duty */
-    5,      /* timeout_periods */
-    40000,  /* high_power_duty */
-    10,     /* high_power_periods */
-    900,    /* overcurrent_counts */
-    2, 1021 /* position range */
+    {{0, 1, 0}, 1000, 2, 7, 10, 8,
+     50000,  /* max_duty */
+     5,      /* command_timeout_periods */
+     40000,  /* high_power_duty */
+     10,     /* high_power_periods */
+     900},   /* overcurrent_counts */
+    2, 1021  /* position range */
 };
 
 static sma_device device;
@@ -98,9 +98,10 @@ static void test_reset_and_greeting(void)
 
     hello.as.hello.version = SMA_PROTOCOL_VERSION;
     CHECK(sma_device_receive(&device, SMA_OK, &hello, &reply) == 1);
-    CHECK(reply.as.identify.max_duty == 50000 && reply.as.identify.channels == 2 &&
-          reply.as.identify.command_timeout_periods == 5 &&
-          reply.as.identify.high_power_periods == 10 && reply.as.identify.sample_rate_hz == 1000);
+    CHECK(reply.as.identify.board.max_duty == 50000 && reply.as.identify.board.channels == 2 &&
+          reply.as.identify.board.command_timeout_periods == 5 &&
+          reply.as.identify.board.high_power_periods == 10 &&
+          reply.as.identify.board.sample_rate_hz == 1000);
     s = tick();
     CHECK(!(s->status & SMA_STATUS_RESET));
     CHECK(s->status & SMA_STATUS_TIMEOUT); /* no command yet */
@@ -127,7 +128,7 @@ static void test_hold_then_timeout(void)
     CHECK(answer(20000, 10000));
     tick();
     CHECK(device.duty[0] == 20000 && device.flags == 0);
-    /* No answer: held for timeout_periods (5) periods, then 0. */
+    /* No answer: held for command_timeout_periods (5) periods, then 0. */
     for (i = 1; i <= 5; i++) {
         tick();
         CHECK(device.duty[0] == 20000 && device.flags == SMA_STATUS_HELD);

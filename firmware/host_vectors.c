@@ -145,18 +145,18 @@ static int message_of(const char *name, char **tokens, int count, sma_message *m
             fail("firmware");
         }
         for (c = 0; c < 3; c++) {
-            i->firmware[c] = (uint8_t)values[c];
+            i->board.firmware[c] = (uint8_t)values[c];
         }
-        i->sample_rate_hz = (uint16_t)one(tokens, count, "sample_rate_hz");
-        i->channels = (uint8_t)one(tokens, count, "channels");
-        i->measures = (uint8_t)one(tokens, count, "measures");
-        i->adc_bits = (uint8_t)one(tokens, count, "adc_bits");
-        i->pwm_bits = (uint8_t)one(tokens, count, "pwm_bits");
-        i->max_duty = (uint16_t)one(tokens, count, "max_duty");
-        i->command_timeout_periods = (uint16_t)one(tokens, count, "command_timeout_periods");
-        i->high_power_duty = (uint16_t)one(tokens, count, "high_power_duty");
-        i->high_power_periods = (uint16_t)one(tokens, count, "high_power_periods");
-        i->overcurrent_counts = (uint16_t)one(tokens, count, "overcurrent_counts");
+        i->board.sample_rate_hz = (uint16_t)one(tokens, count, "sample_rate_hz");
+        i->board.channels = (uint8_t)one(tokens, count, "channels");
+        i->board.measures = (uint8_t)one(tokens, count, "measures");
+        i->board.adc_bits = (uint8_t)one(tokens, count, "adc_bits");
+        i->board.pwm_bits = (uint8_t)one(tokens, count, "pwm_bits");
+        i->board.max_duty = (uint16_t)one(tokens, count, "max_duty");
+        i->board.command_timeout_periods = (uint16_t)one(tokens, count, "command_timeout_periods");
+        i->board.high_power_duty = (uint16_t)one(tokens, count, "high_power_duty");
+        i->board.high_power_periods = (uint16_t)one(tokens, count, "high_power_periods");
+        i->board.overcurrent_counts = (uint16_t)one(tokens, count, "overcurrent_counts");
     } else if (strcmp(name, "command") == 0) {
         sma_command *k = &m->as.command;
         m->type = SMA_COMMAND;
@@ -216,20 +216,19 @@ static int same_message(const sma_message *a, const sma_message *b)
     switch (a->type) {
     case SMA_HELLO:
         return a->as.hello.version == b->as.hello.version;
-    case SMA_IDENTIFY:
-        return memcmp(&a->as.identify.firmware, &b->as.identify.firmware, 3) == 0 &&
-               a->as.identify.version == b->as.identify.version &&
-               a->as.identify.sample_rate_hz == b->as.identify.sample_rate_hz &&
-               a->as.identify.channels == b->as.identify.channels &&
-               a->as.identify.measures == b->as.identify.measures &&
-               a->as.identify.adc_bits == b->as.identify.adc_bits &&
-               a->as.identify.pwm_bits == b->as.identify.pwm_bits &&
-               a->as.identify.max_duty == b->as.identify.max_duty &&
-               a->as.identify.command_timeout_periods ==
-                   b->as.identify.command_timeout_periods &&
-               a->as.identify.high_power_duty == b->as.identify.high_power_duty &&
-               a->as.identify.high_power_periods == b->as.identify.high_power_periods &&
-               a->as.identify.overcurrent_counts == b->as.identify.overcurrent_counts;
+    case SMA_IDENTIFY: {
+        const sma_board *x = &a->as.identify.board;
+        const sma_board *y = &b->as.identify.board;
+        return a->as.identify.version == b->as.identify.version &&
+               memcmp(x->firmware, y->firmware, 3) == 0 &&
+               x->sample_rate_hz == y->sample_rate_hz && x->channels == y->channels &&
+               x->measures == y->measures && x->adc_bits == y->adc_bits &&
+               x->pwm_bits == y->pwm_bits && x->max_duty == y->max_duty &&
+               x->command_timeout_periods == y->command_timeout_periods &&
+               x->high_power_duty == y->high_power_duty &&
+               x->high_power_periods == y->high_power_periods &&
+               x->overcurrent_counts == y->overcurrent_counts;
+    }
     case SMA_COMMAND:
         if (a->as.command.sequence != b->as.command.sequence ||
             a->as.command.channels != b->as.command.channels) {

@@ -97,21 +97,21 @@ size_t sma_pack(const sma_message *message, uint8_t *payload)
         *p++ = message->as.hello.version;
         break;
     case SMA_IDENTIFY: {
-        const sma_identify *m = &message->as.identify;
-        *p++ = m->version;
-        *p++ = m->firmware[0];
-        *p++ = m->firmware[1];
-        *p++ = m->firmware[2];
-        p = put16(p, m->sample_rate_hz);
-        *p++ = m->channels;
-        *p++ = m->measures;
-        *p++ = m->adc_bits;
-        *p++ = m->pwm_bits;
-        p = put16(p, m->max_duty);
-        p = put16(p, m->command_timeout_periods);
-        p = put16(p, m->high_power_duty);
-        p = put16(p, m->high_power_periods);
-        p = put16(p, m->overcurrent_counts);
+        const sma_board *b = &message->as.identify.board;
+        *p++ = message->as.identify.version;
+        *p++ = b->firmware[0];
+        *p++ = b->firmware[1];
+        *p++ = b->firmware[2];
+        p = put16(p, b->sample_rate_hz);
+        *p++ = b->channels;
+        *p++ = b->measures;
+        *p++ = b->adc_bits;
+        *p++ = b->pwm_bits;
+        p = put16(p, b->max_duty);
+        p = put16(p, b->command_timeout_periods);
+        p = put16(p, b->high_power_duty);
+        p = put16(p, b->high_power_periods);
+        p = put16(p, b->overcurrent_counts);
         break;
     }
     case SMA_COMMAND: {
@@ -146,11 +146,11 @@ size_t sma_pack(const sma_message *message, uint8_t *payload)
     return (size_t)(p - payload);
 }
 
-static int identify_valid(const sma_identify *m)
+static int board_valid(const sma_board *b)
 {
-    return m->sample_rate_hz >= 1 && m->channels >= 1 && m->channels <= SMA_MAX_CHANNELS &&
-           m->measures <= 7u && m->adc_bits >= 1 && m->adc_bits <= 16 && m->pwm_bits >= 1 &&
-           m->pwm_bits <= 16 && m->command_timeout_periods >= 1;
+    return b->sample_rate_hz >= 1 && b->channels >= 1 && b->channels <= SMA_MAX_CHANNELS &&
+           b->measures <= 7u && b->adc_bits >= 1 && b->adc_bits <= 16 && b->pwm_bits >= 1 &&
+           b->pwm_bits <= 16 && b->command_timeout_periods >= 1;
 }
 
 int sma_unpack(uint8_t type, const uint8_t *payload, size_t length, sma_message *message)
@@ -166,7 +166,7 @@ int sma_unpack(uint8_t type, const uint8_t *payload, size_t length, sma_message 
         message->as.hello.version = p[0];
         return SMA_OK;
     case SMA_IDENTIFY: {
-        sma_identify *m = &message->as.identify;
+        sma_board *b = &message->as.identify.board;
         /* Another version's IDENTIFY has a layout of its own: refused before its length. */
         if (length >= 1 && p[0] != SMA_PROTOCOL_VERSION) {
             return SMA_ERR_VERSION;
@@ -174,21 +174,21 @@ int sma_unpack(uint8_t type, const uint8_t *payload, size_t length, sma_message 
         if (length != IDENTIFY_LENGTH) {
             return SMA_ERR_LENGTH;
         }
-        m->version = p[0];
-        m->firmware[0] = p[1];
-        m->firmware[1] = p[2];
-        m->firmware[2] = p[3];
-        m->sample_rate_hz = get16(p + 4);
-        m->channels = p[6];
-        m->measures = p[7];
-        m->adc_bits = p[8];
-        m->pwm_bits = p[9];
-        m->max_duty = get16(p + 10);
-        m->command_timeout_periods = get16(p + 12);
-        m->high_power_duty = get16(p + 14);
-        m->high_power_periods = get16(p + 16);
-        m->overcurrent_counts = get16(p + 18);
-        return identify_valid(m) ? SMA_OK : SMA_ERR_VALUE;
+        message->as.identify.version = p[0];
+        b->firmware[0] = p[1];
+        b->firmware[1] = p[2];
+        b->firmware[2] = p[3];
+        b->sample_rate_hz = get16(p + 4);
+        b->channels = p[6];
+        b->measures = p[7];
+        b->adc_bits = p[8];
+        b->pwm_bits = p[9];
+        b->max_duty = get16(p + 10);
+        b->command_timeout_periods = get16(p + 12);
+        b->high_power_duty = get16(p + 14);
+        b->high_power_periods = get16(p + 16);
+        b->overcurrent_counts = get16(p + 18);
+        return board_valid(b) ? SMA_OK : SMA_ERR_VALUE;
     }
     case SMA_COMMAND: {
         sma_command *m = &message->as.command;

@@ -62,8 +62,8 @@ typedef struct {
     uint8_t version;
 } sma_hello;
 
+/* What a board is and does: its build (config.h), as IDENTIFY reports it. */
 typedef struct {
-    uint8_t version;
     uint8_t firmware[3];
     uint16_t sample_rate_hz;
     uint8_t channels;
@@ -74,7 +74,12 @@ typedef struct {
     uint16_t command_timeout_periods;
     uint16_t high_power_duty;
     uint16_t high_power_periods;
-    uint16_t overcurrent_counts;
+    uint16_t overcurrent_counts; /* SMA_NOT_MEASURED: no over-current check */
+} sma_board;
+
+typedef struct {
+    uint8_t version;
+    sma_board board;
 } sma_identify;
 
 typedef struct {
