@@ -19,6 +19,7 @@ import math
 from typing import Protocol
 
 from .actuator import split_by_sign
+from .bounded import Bounded
 from .wire import Wire, WireParameters
 
 GRAVITY = 9.80665
@@ -77,27 +78,13 @@ class _Rig:
         self.supply_limit = supply_limit
         self.time = 0.0
 
-    @property
-    def ambient_temperature(self) -> float:
-        """Return the ambient temperature, degC (a disturbance input; may be set)."""
-        return self._ambient
-
-    @ambient_temperature.setter
-    def ambient_temperature(self, value: float) -> None:
-        if not -40.0 <= value <= 80.0:
-            raise ValueError(f'ambient temperature must lie in [-40, 80] degC, got {value!r}')
-        self._ambient = float(value)
-
-    @property
-    def air_speed(self) -> float:
-        """Return the air speed at the wire, m/s (a disturbance input; may be set)."""
-        return self._air_speed
-
-    @air_speed.setter
-    def air_speed(self, value: float) -> None:
-        if not 0.0 <= value <= 20.0:
-            raise ValueError(f'air speed must lie in [0, 20] m/s, got {value!r}')
-        self._air_speed = float(value)
+    _ambient: float
+    _air_speed: float  # read per sample without the descriptors below
+    ambient_temperature = Bounded('_ambient', -40.0, 80.0, 'ambient temperature', 'degC',
+                                  'The ambient temperature, degC (a disturbance input; may be '
+                                  'set).')
+    air_speed = Bounded('_air_speed', 0.0, 20.0, 'air speed', 'm/s',
+                        'The air speed at the wire, m/s (a disturbance input; may be set).')
 
 
 class SingleWire(_Rig):

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import math
 from typing import Protocol
 
+from ..plant.bounded import Bounded
 from ..plant.wire import convection
 
 HEATING_SHARE = 0.5
@@ -268,27 +269,12 @@ class ThermalEstimate:
         self.austenite_fraction = 0.0
         """The estimated austenite fraction (0: martensite)."""
 
-    @property
-    def ambient(self) -> float:
-        """Return the ambient temperature, degC."""
-        return self._ambient
-
-    @ambient.setter
-    def ambient(self, value: float) -> None:
-        if not -100.0 <= value <= 200.0:
-            raise ValueError(f'ambient must lie in [-100, 200] degC, got {value!r}')
-        self._ambient = float(value)
-
-    @property
-    def air_speed(self) -> float:
-        """Return the stated air speed, m/s."""
-        return self._air_speed
-
-    @air_speed.setter
-    def air_speed(self, value: float) -> None:
-        if not 0.0 <= value <= 100.0:
-            raise ValueError(f'air_speed must lie in [0, 100] m/s, got {value!r}')
-        self._air_speed = float(value)
+    _ambient: float
+    _air_speed: float  # read per sample without the descriptors below
+    ambient = Bounded('_ambient', -100.0, 200.0, 'ambient', 'degC',
+                      'The ambient temperature, degC.')
+    air_speed = Bounded('_air_speed', 0.0, 100.0, 'air_speed', 'm/s',
+                        'The stated air speed, m/s.')
 
     def reset(self) -> None:
         """Return to the ambient temperature, martensitic."""
