@@ -6,10 +6,10 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-# ROS traffic stays on this machine and on a domain of its own (see README, "Isolation").
+# ROS traffic stays on this machine and on a domain of its own (docs/testing.md, "Isolation").
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42}
 
-.PHONY: demo test check lint bench venv clean firmware
+.PHONY: demo test check lint bench docs venv clean firmware
 
 RIG ?= single_wire
 PROFILE ?= robust
@@ -39,6 +39,10 @@ bench: $(STAMP)
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder --processes plant-apart
 	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder --processes composed
 	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol
+
+# docs/parameters.md and the comments of config/*.yaml, from the parameter declarations.
+docs: $(STAMP)
+	$(BIN)/python tools/docgen.py
 
 # The board's firmware (firmware/README.md): the .hex and its size; needs gcc-avr and avr-libc.
 firmware:

@@ -1,10 +1,10 @@
 # Rig B (antagonistic pair, paper 4.8): N = 2, Hp = 3, r = 0, a signed command split by sign.
-# Robust profile (README, "Profiles"). For the article's settings, add config/paper.yaml after
+# Robust profile (docs/controller.md, "Profiles"). For the article's settings, add config/paper.yaml after
 # this file: --ros-args --params-file antagonistic.yaml --params-file paper.yaml
 /**:
   ros__parameters:
-    # robust (the default: README, "Profiles") or paper (the article literally); the defaults of
-    # the controller settings (paper, robust; read-only)
+    # robust (the default: docs/controller.md, "Profiles") or paper (the article literally); the
+    # defaults of the controller settings (paper, robust; read-only)
     control_profile: robust
     # sample rate (paper: 1 kHz) (Hz; 1 .. 10000; read-only)
     sample_rate: 1000.0

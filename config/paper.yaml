@@ -5,8 +5,8 @@
 # paper profile's own defaults apply.
 /**:
   ros__parameters:
-    # robust (the default: README, "Profiles") or paper (the article literally); the defaults of
-    # the controller settings (paper, robust; read-only)
+    # robust (the default: docs/controller.md, "Profiles") or paper (the article literally); the
+    # defaults of the controller settings (paper, robust; read-only)
     control_profile: paper
     # Laguerre pole as a time constant tau: a = exp(-model period / tau); 0: use laguerre_pole (s;
     # 0 .. 10000; read-only)

@@ -1,6 +1,6 @@
 <?xml version='1.0' encoding='UTF-8'?>
-<!-- PlotJuggler 3 layout for the topics of sma_laguerre_control (README, "Topics and
-     QoS"). Untested against a real PlotJuggler. Tabs: rig A (joint wire), the
+<!-- PlotJuggler 3 layout for the topics of sma_laguerre_control (docs/nodes.md, "Topics
+     and QoS"). Untested against a real PlotJuggler. Tabs: rig A (joint wire), the
      Laguerre weights (data[0] is the sample time, data[1..N] the weights), rig B
      (joint slider, the split's wire voltages), self-sensing (rig A, optional).
      Curves of a tab whose topics a run lacks are offered as empty placeholders. -->

@@ -3,7 +3,7 @@
 #   --ros-args --params-file single_wire.yaml --params-file serial.yaml
 # The calibration below is the emulator's and the shipped firmware's defaults (10-bit ADC,
 # 10 um per count from -1 mm, 5 V and 1 A full scale, a 4 V supply): measure a real board's
-# (README, "A real wire") and write them here.
+# (docs/hardware.md) and write them here.
 /**:
   ros__parameters:
     # sample guard: bit-identical measurements for this long while the input moves are a stuck

@@ -1,12 +1,12 @@
-# Rig A (one wire under a dead weight), robust profile (README, "Profiles").
+# Rig A (one wire under a dead weight), robust profile (docs/controller.md, "Profiles").
 # Values shared by several nodes are set once, for every node, under /**.
 # Doubles are written with a decimal point: ROS refuses an integer for a double parameter.
 # For the article's Table 1 settings, add config/paper.yaml after this file:
 #   --ros-args --params-file single_wire.yaml --params-file paper.yaml
 /**:
   ros__parameters:
-    # robust (the default: README, "Profiles") or paper (the article literally); the defaults of
-    # the controller settings (paper, robust; read-only)
+    # robust (the default: docs/controller.md, "Profiles") or paper (the article literally); the
+    # defaults of the controller settings (paper, robust; read-only)
     control_profile: robust
     # sample rate (paper: 1 kHz) (Hz; 1 .. 10000; read-only)
     sample_rate: 1000.0

@@ -5,7 +5,7 @@ ROS-free (no rclpy, no message classes): the nodes, the recorder's defaults and 
 reader all take the names and the layouts from here, so that what is published is what is
 recorded and what is analysed.
 
-Topics (relative names, resolved in the node's namespace; README, "Topics and QoS"):
+Topics (relative names, resolved in the node's namespace; docs/nodes.md, "Topics and QoS"):
 
 ========================  ==============================  ===================================
 name                      type                            carries

@@ -6,9 +6,8 @@ import shutil
 import subprocess
 import sys
 
+from helpers import console_script, executables
 import pytest
-
-from test_packaging import console_script, executables
 
 pytestmark = pytest.mark.integration
 """colcon builds of the package in a temporary workspace."""

@@ -1,24 +1,25 @@
-"""config/ and --help come from the parameter declarations (nodes.schema), entry by entry."""
+"""
+config/ and --help come from the parameter declarations (nodes.schema), entry by entry.
+
+test_docs checks that the comments of config/ are what tools/docgen.py writes.
+"""
 
 from pathlib import Path
 import subprocess
 import sys
 
+from helpers import tool
 import pytest
 from sma_laguerre_control.nodes.composed import node_class
 from sma_laguerre_control.nodes.graph import executable
 from sma_laguerre_control.nodes.schema import Param, usage
-from sma_laguerre_control.nodes.settings import node_params, render_config
 import yaml
+
+DOCGEN = tool('docgen')
+node_params, render_config = DOCGEN.node_params, DOCGEN.render_config
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 FILES = sorted(CONFIG.glob('*.yaml'))
-
-
-@pytest.mark.parametrize('path', FILES, ids=[p.name for p in FILES])
-def test_config_comments_are_the_generated_ones(path):
-    # Regenerate with: python -m sma_laguerre_control.nodes.settings
-    assert render_config(path.read_text()) == path.read_text()
 
 
 @pytest.mark.parametrize('path', FILES, ids=[p.name for p in FILES])

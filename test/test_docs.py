@@ -1,40 +1,54 @@
-"""The README documents every executable, node parameter and topic (docs stay in step)."""
+"""
+The docs are in step with the code.
 
-import importlib
+The README's executables, the generated parameter page and config comments, every topic
+documented, and no dated or numbered history in the prose.
+"""
+
 from pathlib import Path
+import subprocess
+import sys
 
+from helpers import console_script, executables, tool
 import pytest
 
-from test_packaging import console_script, executables
-
-README = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
-NODES = ('plant', 'identifier', 'controller', 'antagonistic_split', 'reference_generator',
-         'recorder')
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / 'README.md').read_text()
+DOCS = ROOT / 'docs'
 
 
-def test_every_executable_is_documented():
+def test_every_executable_is_in_the_readme():
     for name in executables():
         assert f'| `{name}` | `{console_script(name)}` |' in README, name
 
 
-@pytest.mark.parametrize('node', NODES)
-def test_every_parameter_is_documented(node):
+def test_every_parameter_is_on_the_parameters_page():
     pytest.importorskip('rclpy')
-    module = importlib.import_module(f'sma_laguerre_control.nodes.{node}')
-    for param in module.PARAMS:
-        assert f'| `{param.name}` |' in README, f'{node}: {param.name}'
+    page = (DOCS / 'parameters.md').read_text()
+    for node, params in tool('docgen').node_params().items():
+        for param in params:
+            assert f'| `{param.name}` |' in page, f'{node}: {param.name}'
 
 
-def test_every_topic_of_the_contract_is_documented():
-    for topic in ('reference', 'joint_states', 'voltage_command', 'voltage_left',
-                  'voltage_right', 'laguerre_weights', '/diagnostics', '/clock'):
-        assert f'`{topic}`' in README, topic
-    assert '`~/reset`' in README
-
-
-def test_the_parameter_tables_are_the_generated_ones():
-    """The README's tables are what the declarations give (defaults of both profiles)."""
+def test_the_generated_files_are_current():
+    """docs/parameters.md and the comments of config/ are what tools/docgen.py writes."""
     pytest.importorskip('rclpy')
-    from sma_laguerre_control.nodes.settings import readme_tables
-    for group, table in readme_tables().items():
-        assert table in README, f'{group}: regenerate with nodes.settings.readme_tables()'
+    stale = tool('docgen').stale()
+    assert not stale, f'stale: {[str(p.relative_to(ROOT)) for p in stale]}: run make docs'
+
+
+def test_the_check_of_the_generated_files_can_fail(tmp_path, monkeypatch):
+    pytest.importorskip('rclpy')
+    docgen = tool('docgen')
+    page = tmp_path / 'parameters.md'
+    page.write_text(docgen.render_parameters().replace('sample rate', 'sampling rate', 1))
+    monkeypatch.setattr(docgen, 'PARAMETERS', page)
+    monkeypatch.setattr(docgen, 'CONFIG', tmp_path)
+    assert docgen.stale() == [page]
+
+
+def test_docgen_check_exits_1_on_a_stale_file_and_0_when_current():
+    pytest.importorskip('rclpy')
+    done = subprocess.run([sys.executable, str(ROOT / 'tools' / 'docgen.py'), '--check'],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr

@@ -6,7 +6,7 @@ from ament_flake8.main import main_with_errors
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = ['sma_laguerre_control', 'test', 'bench', 'launch', 'setup.py']
+SOURCES = ['sma_laguerre_control', 'test', 'bench', 'launch', 'tools', 'setup.py']
 
 
 @pytest.mark.flake8

@@ -14,10 +14,9 @@ from pathlib import Path
 import sys
 import types
 
+from helpers import executables
 import pytest
-
 from sma_laguerre_control.nodes.graph import RIG_NODES
-from test_packaging import executables
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / 'launch'

@@ -5,7 +5,6 @@ Each test starts its nodes with ``graph.Graph`` and talks to them from this proc
 probe node on the same domain, as an outside tool (ros2 topic pub, rqt) would.
 """
 
-from contextlib import contextmanager
 import json
 import os
 import signal
@@ -13,6 +12,7 @@ import subprocess
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers import busy
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -249,20 +249,6 @@ def test_composed_refuses_a_node_it_does_not_know():
     assert result.stderr.strip() == ('composed: unknown node(s) planner; the nodes are plant, '
                                      'identifier, controller, antagonistic_split, '
                                      'reference_generator, recorder')
-
-
-@contextmanager
-def busy(processes=6):
-    """Keep the cores busy with CPU-bound processes (a build, a browser, another simulation)."""
-    import sys
-    loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
-             for _ in range(processes)]
-    try:
-        yield
-    finally:
-        for loop in loops:
-            loop.kill()
-            loop.wait()
 
 
 def test_lockstep_under_load_is_the_offline_loop_bit_for_bit(tmp_path):

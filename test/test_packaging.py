@@ -5,21 +5,9 @@ import configparser
 from pathlib import Path
 import xml.etree.ElementTree as ElementTree
 
+from helpers import console_script, executables
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def executables():
-    """Return the EXECUTABLES of setup.py: {short name for ros2 run: 'module:function'}."""
-    tree = ast.parse((ROOT / 'setup.py').read_text())
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and node.targets[0].id == 'EXECUTABLES':
-            return ast.literal_eval(node.value)
-    raise AssertionError('setup.py has no EXECUTABLES table')
-
-
-def console_script(name):
-    """Return the console script name of an executable: sma-<name>, dashes for underscores."""
-    return 'sma-' + name.replace('_', '-')
 
 
 def console_scripts():

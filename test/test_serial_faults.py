@@ -21,6 +21,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from helpers import serial_params
 import numpy as np
 import pytest
 from ros_probe import probe
@@ -31,7 +32,6 @@ from sma_laguerre_control.hardware.emulator import Emulator
 from sma_laguerre_control.nodes.graph import Graph
 from sma_laguerre_control.nodes.process import realtime_scheduling
 from std_msgs.msg import Float64
-from test_serial_node import serial_params
 
 pytestmark = [pytest.mark.integration, pytest.mark.ros]
 """Nodes as processes over DDS (not in make check)."""

@@ -12,6 +12,7 @@ from dataclasses import replace
 import json
 import os
 
+from helpers import serial_params
 import numpy as np
 import pytest
 from sma_laguerre_control import analysis
@@ -30,15 +31,6 @@ STEP = 10.0
 """... 10 s each (the protocol's are 30 s; rig A settles within 4.5 s): 40 s, 2-3 min here."""
 SEEDS = range(5)
 """The simulation backend's sensor-noise seeds: its criteria are a spread, not one number."""
-
-
-def serial_params(emulator):
-    """Return the plant's parameters for the emulator's pty and its calibration."""
-    cal = emulator.calibration
-    return {'backend': 'serial', 'serial_port': emulator.path,
-            'position_per_count': cal.m_per_count, 'position_offset': cal.offset_m,
-            'voltage_per_count': cal.volts_per_count, 'current_per_count': cal.amps_per_count,
-            'supply_voltage': cal.supply_voltage}
 
 
 def protocol():

@@ -3,7 +3,7 @@
 
 BAG is a bag directory (mcap or sqlite3, with metadata.yaml) or a single .mcap file, made by
 this package's recorder or by ``ros2 bag record``. Prints the criteria of each step and their
-means (README, "Criteria"), the whole run's figures and its electrical energy; ``--json FILE``
+means (docs/analysis.md), the whole run's figures and its electrical energy; ``--json FILE``
 writes them; ``--plots DIR`` writes PNGs like the paper's figures: output and reference,
 tracking error, control signal, identified weights and identification error; ``--figure
 FILE`` one PNG of the whole run (output and reference, command and limits, weights, the sign

@@ -53,8 +53,8 @@ class LoopSettings:
     """
     Controller settings. The defaults are the robust profile; ``profile('paper')`` is Table 1.
 
-    Every field but ``identify`` is a parameter of the nodes too, under the same name (README,
-    "Parameters"); the defaults here are the only ones (the nodes, config/ and the README take
+    Every field but ``identify`` is a parameter of the nodes too, under the same name (docs/
+    parameters.md); the defaults here are the only ones (the nodes, config/ and the docs take
     theirs from here). Exactly one of ``laguerre_pole`` and ``laguerre_time_constant`` gives the
     Laguerre pole, and at most one of ``initial_weights`` and ``static_gain`` the initial
     weights. The rig-dependent defaults (``laguerre_time_constant``,
@@ -129,8 +129,8 @@ The two profiles, as changes to the ``LoopSettings`` defaults (which are the rob
 first weight, no projection, no leakage). ``robust``: the Laguerre model at a 10 ms period
 (measurements averaged over it) with its pole from the plant's time constant, initial weights
 of the plant's static gain, a little leakage towards them, and the estimate projected so that
-the model's gains keep the plant's sign. Why each measure is there and what it costs: README,
-"Profiles", and docs/results.md, "Robustness".
+the model's gains keep the plant's sign. Why each measure is there and what it costs: docs/
+controller.md, "Profiles", and docs/results.md, "Robustness".
 """
 PROJECTIONS = ('none', 'covariance')
 

@@ -105,7 +105,7 @@ def sine(amplitude: float, period: float, cycles: float) -> np.ndarray:
 
 @dataclass
 class Figures:
-    """The numbers the rigs must show (README, "Simulated rigs"; issue figures in tests)."""
+    """The numbers the rigs must show (docs/rigs.md; the tests hold them to their ranges)."""
 
     current_at_3v: float
     stroke_at_3v: float

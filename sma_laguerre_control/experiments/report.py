@@ -568,7 +568,7 @@ def _profile_table(results: list[ex.Result]) -> list[str]:
                  else '(no projection)' for p in (paper, robust)]
         lines.append(f'| `{name}` | ' + ' | '.join(cells) + ' |')
     lines += ['', 'The robust runs take the rig-dependent settings from `tune` (an open-loop step '
-              'of the rig; README, "Profiles"):', '']
+              'of the rig; docs/controller.md, "Profiles"):', '']
     for rig in rigs:
         tuned = ex.tuned_settings(ex.load_rig(rig))
         values = ', '.join(f'`{k}` = {v:g}' for k, v in tuned.items())
@@ -594,9 +594,9 @@ def write_report(path: Path, results: list[ex.Result], elapsed: float,
              f'Written by `sweep` on {date.today():%Y-%m-%d}: {len(results)} runs of '
              f'{protocol}, at 1 kHz, offline with the same core code as the nodes, in '
              f'{elapsed:.1f} s of wall time on {processes} processes ({runs_time:.1f} s of '
-             'runs). Criteria: README, "Criteria". Sensor noise seed 0 unless a table says '
+             'runs). Criteria: docs/analysis.md. Sensor noise seed 0 unless a table says '
              'otherwise. Two controller profiles: `paper` (the article literally) and '
-             '`robust` (the default; README, "Profiles").', '']
+             '`robust` (the default; docs/controller.md, "Profiles").', '']
     lines += _profile_table(results)
     lines += _robustness(results)
     lines += _levers(results)

@@ -6,12 +6,13 @@ Several of the package's nodes in one process, on one executor (manual compositi
 classes, names, parameters, topics and services as when each runs alone (``ros2 run``), on one
 EventsExecutor that the plant's loop drives. Messages between them still go through the
 middleware (rclpy has no intra-process transport), but no sample waits for another process to
-be scheduled: a lockstep run of rig A takes about a third of the time of separate processes
-(README, "Benchmarks"), bit for bit the same samples. For simulations: separate processes stay
-the default (``make demo PROCESSES=separate``). Parameters apply per node name, as from a
-parameter file; a ``__node:=`` remapping would rename every node of the process, so it is not
-for this. The process ends when the plant does (its ``duration``), or at SIGINT or SIGTERM;
-exit code 2 for a node name it does not know, or for a node's bad parameter.
+be scheduled, so a lockstep run takes less wall time than with separate processes
+(docs/benchmarks.md), bit for bit the same samples. ``make demo`` runs its graph composed
+(``make demo PROCESSES=separate`` starts each node as a process of its own). Parameters apply
+per node name, as from a parameter file; a ``__node:=`` remapping would rename every node of
+the process, so it is not for this. The process ends when the plant does (its
+``duration``), or at SIGINT or SIGTERM; exit code 2 for a node name it does not know, or for a
+node's bad parameter.
 """
 
 from __future__ import annotations

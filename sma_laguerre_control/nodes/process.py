@@ -239,7 +239,8 @@ def realtime_scheduling(priority: int) -> tuple[str, str | None]:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except OSError as error:
         return 'the normal scheduler', (f'SCHED_FIFO {priority} refused ({error.strerror}): '
-                                        'allow it with an rtprio limit (README, "Realtime")')
+                                        'allow it with an rtprio limit (docs/nodes.md, '
+                                        '"Realtime scheduling")')
     return f'SCHED_FIFO {priority}', None
 
 

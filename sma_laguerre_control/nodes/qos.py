@@ -1,5 +1,5 @@
 """
-QoS profiles of the topics, chosen per topic (README, "Topics and QoS", says why).
+QoS profiles of the topics, chosen per topic (docs/nodes.md, "Topics and QoS", says why).
 
 - ``SAMPLE_QOS`` for joint_states, voltage_command, voltage_left/right, laguerre_weights,
   reference_stamped and recorder/progress: reliable, keep last 100, volatile. Lockstep runs

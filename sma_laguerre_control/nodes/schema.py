@@ -4,8 +4,8 @@ The parameters of the nodes, each declared once, as data (ROS-free).
 A ``Param`` is one parameter: its name, default, description, unit, range or choices, and
 whether it may change while the node runs. Everything else is derived from it: the ROS
 descriptor (``parameters.descriptor``), the check of a value, the node's ``--help``
-(``usage``), the README's parameter tables and the comments of config/ (``settings``); the
-tests check the README, ``--help`` and config/ against it, entry by entry.
+(``usage``), docs/parameters.md and the comments of config/ (tools/docgen.py); the tests
+check docs/parameters.md, ``--help`` and config/ against it, entry by entry.
 
 Defaults are written once: the controller settings' defaults are ``LoopSettings``' (by the
 control profile), the sample guard's are ``GuardSettings``' (``settings``); the others are

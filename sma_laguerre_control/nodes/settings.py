@@ -15,18 +15,18 @@ reference_generator's ``profile`` is its reference profile.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import fields, replace
 from typing import Any
 
-from .schema import Param, SHARED
+from .schema import Param
 from ..core.loop import ALGORITHMS, LoopSettings, model_pole, profile, PROFILES, PROJECTIONS
 from ..core.model_input import ModelInput
 from ..core.sample_guard import GuardSettings
 
 CONTROL_PROFILE = Param('control_profile', 'robust',
-                        'robust (the default: README, "Profiles") or paper (the article '
-                        'literally); the defaults of the controller settings',
+                        'robust (the default: docs/controller.md, "Profiles") or paper (the '
+                        'article literally); the defaults of the controller settings',
                         choices=tuple(PROFILES), read_only=True)
 
 SETTINGS = tuple(f.name for f in fields(LoopSettings) if f.name != 'identify')
@@ -84,7 +84,7 @@ IDENTIFIER = (
             1e3, read_only=False),
     setting('initial_covariance', 'P(0) = p0 I (paper: 1e5)', '', 1e-6, 1e12),
     setting('projection', 'covariance: keep the Phi and static gain of the model on the side of '
-            'the plant (README, Profiles); none: the paper', choices=PROJECTIONS),
+            'the plant (docs/controller.md, "Profiles"); none: the paper', choices=PROJECTIONS),
     setting('projection_floor', 'floor on gain_sign Phi, share of that of the initial model', '',
             1e-6, 1.0),
     setting('static_gain_floor', 'floor on gain_sign times the static gain, share of that of the '
@@ -180,128 +180,3 @@ def loop_settings(values: Mapping[str, Any]) -> LoopSettings:
         raise ValueError(f'gain_sign must be +1.0 or -1.0 (the sign of the plant gain), got '
                          f'{changes["gain_sign"]!r}')
     return replace(base, **changes)
-
-
-def _cell(value: Any) -> str:
-    return f'`{value!r}`'
-
-
-def readme_tables() -> dict[str, str]:
-    """Return the README's parameter tables, by heading (test_readme.py checks them)."""
-    from . import antagonistic_split, controller, plant, recorder, reference_generator
-    own = (lambda module, skip: tuple(p for p in module.PARAMS if p.name not in skip))
-    shared = {p.name for p in (CONTROL_PROFILE,) + SHARED + MODEL + GUARD}
-    return {
-        'shared': parameter_table(SHARED),
-        'model': parameter_table((CONTROL_PROFILE,) + MODEL, profiles=True),
-        'guard': parameter_table(GUARD),
-        'identifier': parameter_table(IDENTIFIER, profiles=True),
-        'controller': parameter_table(own(controller, shared | {p.name for p in IDENTIFIER})),
-        'plant': parameter_table(own(plant, shared)),
-        'antagonistic_split': parameter_table(antagonistic_split.PARAMS),
-        'reference_generator': parameter_table(own(reference_generator, {'time_mode'})),
-        'recorder': parameter_table(recorder.PARAMS),
-    }
-
-
-def parameter_table(params: Sequence[Param], profiles: bool = False) -> str:
-    """
-    Return a README table of parameters: name, default, unit, range, changeable, description.
-
-    With ``profiles``, the default is the robust profile's and a column gives the paper's
-    (test_readme.py checks that the README holds these tables as generated).
-    """
-    paper = profile_defaults('paper')
-    head = '| parameter | default |' + (' paper profile |' if profiles else '') + (
-        ' unit | range / choices | changeable | description |')
-    lines = [head, '|' + '---|' * (head.count('|') - 1)]
-    for p in params:
-        row = f'| `{p.name}` | {_cell(p.default)} |'
-        if profiles:
-            differs = p.name in paper and paper[p.name] != p.default
-            row += f' {_cell(paper[p.name]) if differs else "same"} |'
-        description = p.description.replace('|', '\\|')
-        row += (f' {p.unit} | {p.bounds} | {"no" if p.read_only else "yes"} | '
-                f'{description} |')
-        lines.append(row)
-    return '\n'.join(lines)
-
-
-NODES = ('plant', 'identifier', 'controller', 'antagonistic_split', 'reference_generator',
-         'recorder')
-"""The package's nodes, by their executable (and default node) name."""
-
-
-def node_params() -> dict[str, tuple[Param, ...]]:
-    """Return the declared parameters of every node, by node name."""
-    import importlib
-    return {name: tuple(importlib.import_module(f'{__package__}.{name}').PARAMS)
-            for name in NODES}
-
-
-def _declaration(section: str, name: str, params: Mapping[str, tuple[Param, ...]]) -> Param:
-    """Return the declaration of parameter ``name`` in a config section (a node, or /**)."""
-    nodes = params if section == '/**' else {section: params.get(section, ())}
-    found = {p for ps in nodes.values() for p in ps if p.name == name}
-    if len(found) != 1:
-        where = 'any node' if section == '/**' else section
-        raise ValueError(f'{name}: declared {len(found)} times in {where} '
-                         '(a config key must be one parameter)')
-    return found.pop()
-
-
-def render_config(text: str, params: Mapping[str, tuple[Param, ...]] | None = None) -> str:
-    """
-    Return a ROS parameter file with the comment of every key regenerated from its ``Param``.
-
-    Kept as written: the header (comment lines before the first section), blank lines, the
-    sections, each key's value, and a note after the value (``key: value  # note``) for what
-    is particular to the file (where a value comes from). Every other comment line inside a
-    section is the generated description of the key below it.
-    """
-    params = node_params() if params is None else params
-    out: list[str] = []
-    section = ''
-    for line in text.split('\n'):
-        stripped = line.strip()
-        indent = line[:len(line) - len(line.lstrip())]
-        if not section and (not stripped or stripped.startswith('#')):
-            out.append(line)  # the header
-        elif not indent and stripped.endswith(':'):
-            section = stripped[:-1]
-            out.append(line)
-        elif stripped.startswith('#') and indent:
-            continue  # a generated comment: written again below
-        elif stripped and ':' in stripped and len(indent) >= 4:
-            name = stripped.split(':', 1)[0]
-            out += _declaration(section, name, params).comment(indent)
-            out.append(line.rstrip())
-        else:
-            out.append(line.rstrip())
-    return '\n'.join(out)
-
-
-def _write_generated() -> None:
-    """Rewrite the README's parameter tables and the comments of config/ from the schema."""
-    from ..resources import package_directory
-    root = package_directory('config', 'single_wire.yaml').parent
-    for path in sorted((root / 'config').glob('*.yaml')):
-        path.write_text(render_config(path.read_text()))
-    readme = root / 'README.md'
-    lines = readme.read_text().split('\n')
-    for group, table in readme_tables().items():
-        rows = table.split('\n')
-        first = rows[2].split('|')[1]
-        starts = [i for i in range(len(lines) - 2) if lines[i].startswith('| parameter |')
-                  and lines[i + 2].split('|')[1] == first]
-        if len(starts) != 1:
-            raise SystemExit(f'README: no single table for {group} (starting with {first})')
-        end = starts[0]
-        while end < len(lines) and lines[end].startswith('|'):
-            end += 1
-        lines[starts[0]:end] = rows
-    readme.write_text('\n'.join(lines))
-
-
-if __name__ == '__main__':
-    _write_generated()

@@ -1,7 +1,7 @@
 """
 One SMA wire: Joule heating, convection, latent heat, phase hysteresis, strain and stress.
 
-The model (see README, "Simulated rigs", for the figures and sources):
+The model (docs/rigs.md gives the figures and their sources):
 
 Thermal block (paper, eq. 1)::
 

@@ -44,7 +44,7 @@ class SafetyLimits:
     The limits of the safety layer (the plant node's parameters of the same names).
 
     The defaults suit the shipped rigs (the 21 cm, 200 um wire of rigs A and B, still air,
-    25 degC; README, "Safety"): 100 degC is 7 K above Af (93 degC: full contraction, more heat
+    25 degC; docs/safety.md): 100 degC is 7 K above Af (93 degC: full contraction, more heat
     only ages the wire), 10 K above the highest estimate under the demo's protocol (89.7 degC;
     the true peak is 85 to 87 degC), and 6 to 8 K below where 3 V settles (106 to 108 degC),
     so that a runaway command trips within 9 s. 18 J per 20 s is the mean power (0.9 W) that

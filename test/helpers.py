@@ -1,0 +1,54 @@
+"""Helpers shared by several test files (imported as ``helpers``; not a test module)."""
+
+import ast
+from contextlib import contextmanager
+import importlib.util
+from pathlib import Path
+import subprocess
+import sys
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def executables():
+    """Return the EXECUTABLES of setup.py: {short name for ros2 run: 'module:function'}."""
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and node.targets[0].id == 'EXECUTABLES':
+            return ast.literal_eval(node.value)
+    raise AssertionError('setup.py has no EXECUTABLES table')
+
+
+def console_script(name):
+    """Return the console script name of an executable: sma-<name>, dashes for underscores."""
+    return 'sma-' + name.replace('_', '-')
+
+
+def tool(name):
+    """Load a developer tool of tools/ (not installed) by its name; return it as a module."""
+    spec = importlib.util.spec_from_file_location(f'tools_{name}', ROOT / 'tools' / f'{name}.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@contextmanager
+def busy(processes=6):
+    """Keep the cores busy with CPU-bound processes (a build, a browser, another simulation)."""
+    loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+             for _ in range(processes)]
+    try:
+        yield
+    finally:
+        for loop in loops:
+            loop.kill()
+            loop.wait()
+
+
+def serial_params(emulator):
+    """Return the plant's parameters for the emulator's pty and its calibration."""
+    cal = emulator.calibration
+    return {'backend': 'serial', 'serial_port': emulator.path,
+            'position_per_count': cal.m_per_count, 'position_offset': cal.offset_m,
+            'voltage_per_count': cal.volts_per_count, 'current_per_count': cal.amps_per_count,
+            'supply_voltage': cal.supply_voltage}
