@@ -3,6 +3,8 @@
 import ast
 from pathlib import Path
 
+import pytest
+
 PACKAGE = Path(__file__).resolve().parents[1] / 'sma_laguerre_control'
 
 ALLOWED = {
@@ -23,17 +25,61 @@ ALLOWED = {
 """Each part of the package (a sub-package or a top-level module) and what it may import."""
 
 
-def module_name(path: Path) -> str:
-    parts = list(path.relative_to(PACKAGE.parent).with_suffix('').parts)
+def module_name(path: Path, root: Path = PACKAGE) -> str:
+    parts = list(path.relative_to(root.parent).with_suffix('').parts)
     if parts[-1] == '__init__':
         parts.pop()
     return '.'.join(parts)
 
 
-def imports() -> dict[str, set[str]]:
-    """Return {module: package modules it imports}, at any depth (imports in functions too)."""
-    modules = {module_name(p): p for p in PACKAGE.rglob('*.py')}
+DYNAMIC = {
+    'sma_laguerre_control.nodes.recorder': 'message classes of ROS packages, by type name',
+}
+"""Modules whose ``import_module`` names no module of this package, and what it imports."""
+
+
+def _dynamic(node, package, modules):
+    """
+    Return the package modules an ``import_module(...)`` call may import, or None if unknown.
+
+    A constant name is that module (relative to ``package=`` when it starts with a dot); an
+    f-string ``f'{__package__}.{name}'`` may be any module of that package, so the check takes
+    every one of them (it cannot tell which).
+    """
+    argument = node.args[0] if node.args else None
+    if isinstance(argument, ast.Constant) and isinstance(argument.value, str):
+        name = argument.value
+        if name.startswith('.'):
+            name = package + name
+        return {name} & set(modules)
+    if isinstance(argument, ast.JoinedStr) and argument.values:
+        head = argument.values[0]
+        if (isinstance(head, ast.FormattedValue) and isinstance(head.value, ast.Name)
+                and head.value.id in ('__package__', '__name__')):
+            rest = ''.join(v.value for v in argument.values[1:] if isinstance(v, ast.Constant))
+            prefix = package + rest if rest.endswith('.') else package + '.'
+            return {m for m in modules if m.startswith(prefix)}
+    return None
+
+
+def _is_import_module(node):
+    function = node.func
+    name = function.attr if isinstance(function, ast.Attribute) else getattr(function, 'id', '')
+    return name in ('import_module', '__import__')
+
+
+def imports(package_root=None):
+    """
+    Return {module: package modules it imports}, at any depth (imports in functions too).
+
+    Every name of ``from . import a, b`` that is a module counts, and so does every
+    ``importlib.import_module`` of a package module (``_dynamic``); a dynamic import the check
+    cannot resolve fails it, unless ``DYNAMIC`` says what it imports instead.
+    """
+    root = PACKAGE if package_root is None else package_root
+    modules = {module_name(p, root): p for p in root.rglob('*.py')}
     graph = {}
+    unknown = []
     for name, path in modules.items():
         package = name if path.name == '__init__.py' else name.rpartition('.')[0]
         found = set()
@@ -45,16 +91,19 @@ def imports() -> dict[str, set[str]]:
                     target = '.'.join(base + ([node.module] if node.module else []))
                 else:
                     target = node.module or ''
-                candidates = [f'{target}.{alias.name}' for alias in node.names] + [target]
+                named = {f'{target}.{alias.name}' for alias in node.names} & set(modules)
+                found |= named or ({target} & set(modules))
             elif isinstance(node, ast.Import):
-                candidates = [alias.name for alias in node.names]
-            else:
-                continue
-            for candidate in candidates:
-                if candidate in modules and candidate != name:
-                    found.add(candidate)
-                    break
-        graph[name] = found
+                found |= {alias.name for alias in node.names} & set(modules)
+            elif isinstance(node, ast.Call) and _is_import_module(node):
+                targets = _dynamic(node, package, modules)
+                if targets is None:
+                    if name not in DYNAMIC:
+                        unknown.append(f'{name}:{node.lineno}')
+                    continue
+                found |= targets
+        graph[name] = found - {name}
+    assert not unknown, f'dynamic imports the check cannot see: {unknown} (say so in DYNAMIC)'
     return graph
 
 
@@ -77,8 +126,8 @@ def test_each_part_imports_only_what_it_may():
     assert not wrong, '\n'.join(wrong)
 
 
-def test_no_import_cycles():
-    graph = imports()
+def cycles_of(graph):
+    """Return the import cycles of a graph (strongly connected components of two or more)."""
     # A package's __init__ re-exporting its modules is not a cycle of the architecture.
     edges = {m: {t for t in ts if not m.startswith(t + '.')} for m, ts in graph.items()}
     cycles = []
@@ -108,21 +157,45 @@ def test_no_import_cycles():
     for node in sorted(edges):
         if node not in index:
             visit(node)
+    return cycles
+
+
+def test_no_import_cycles():
+    cycles = cycles_of(imports())
     assert not cycles, f'import cycles: {cycles}'
 
 
-def test_the_cycle_check_finds_a_cycle(tmp_path, monkeypatch):
-    # The check itself: two modules importing each other inside functions are a cycle.
+def planted(tmp_path, files):
+    """Write a package of ``files`` ({relative path: source}); return its folder."""
     package = tmp_path / 'sma_laguerre_control'
-    (package / 'core').mkdir(parents=True)
-    (package / '__init__.py').write_text('')
-    (package / 'core' / '__init__.py').write_text('')
-    (package / 'core' / 'a.py').write_text('def f():\n    from .b import g\n')
-    (package / 'core' / 'b.py').write_text('def g():\n    from . import a\n')
-    monkeypatch.setattr(__import__(__name__), 'PACKAGE', package)
-    try:
-        test_no_import_cycles()
-    except AssertionError as error:
-        assert 'sma_laguerre_control.core.a' in str(error)
-    else:
-        raise AssertionError('a cycle was not found')
+    for relative, source in {'__init__.py': '', **files}.items():
+        path = package / relative
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(source)
+    return package
+
+
+@pytest.mark.parametrize('files', [
+    # imports inside functions
+    {'core/__init__.py': '', 'core/a.py': 'def f():\n    from .b import g\n',
+     'core/b.py': 'def g():\n    from . import a\n'},
+    # the second name of ``from . import x, y`` (the settings <-> controller kind)
+    {'nodes/__init__.py': '', 'nodes/c.py': 'from . import d\n',
+     'nodes/settings.py': 'def tables():\n    from . import a, b, c\n',
+     'nodes/a.py': '', 'nodes/b.py': '', 'nodes/d.py': 'from .settings import tables\n'},
+    # an import_module of a package module, by a name built from __package__
+    {'nodes/__init__.py': '', 'nodes/registry.py':
+     "import importlib\n\ndef load(name):\n    return importlib.import_module(f'{__package__}"
+     ".{name}')\n", 'nodes/node.py': 'from . import registry\n'},
+], ids=['in functions', 'second name', 'import_module'])
+def test_the_cycle_check_finds_a_planted_cycle(tmp_path, files):
+    cycles = cycles_of(imports(planted(tmp_path, files)))
+    assert cycles, 'a planted cycle was not found'
+
+
+def test_an_unresolvable_dynamic_import_is_refused(tmp_path):
+    package = planted(tmp_path, {'core/__init__.py': '', 'core/a.py':
+                                 'import importlib\n\ndef f(x):\n'
+                                 '    return importlib.import_module(x)\n'})
+    with pytest.raises(AssertionError, match='cannot see'):
+        imports(package)
