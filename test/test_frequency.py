@@ -206,7 +206,7 @@ def test_the_frequency_experiment_runs_sines_and_a_chirp_on_both_rigs():
     assert 'frequency' in sweep.EXPERIMENTS
     assert len(runs) == 2 * 2 * (len(ex.FREQUENCIES) + 1)
     assert {r.profile for r in runs} == set(sweep.PROFILE_NAMES)
-    assert {0.01, 0.02, 0.05, 0.1, 0.2} <= set(ex.FREQUENCIES)  # issue 12's band
+    assert {0.01, 0.02, 0.05, 0.1, 0.2} <= set(ex.FREQUENCIES)  # the band asked for
     assert min(ex.FREQUENCIES) == 0.01 and max(ex.FREQUENCIES) == 0.2
     for prof in sweep.PROFILE_NAMES:
         for tag, rig in (('A', 'single_wire'), ('B', 'antagonistic')):

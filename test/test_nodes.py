@@ -255,9 +255,8 @@ def test_lockstep_under_load_is_the_offline_loop_bit_for_bit(tmp_path):
     """
     Six CPU-bound processes beside the graph change nothing: every sample is the offline one.
 
-    Before, a loaded machine let wall-clock timeouts run samples on other weights and
-    references, and the recorder's keep-last history dropped messages (MSSE 13.6 % against
-    0.7 %).
+    Wall-clock timeouts that let samples go on with other weights or references, or a
+    recorder's keep-last history that drops messages, would show here as samples that differ.
     """
     from sma_laguerre_control.core.loop import LoopSettings
     with busy(6), Graph(121, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
@@ -279,7 +278,7 @@ def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
     Six CPU-bound processes beside the plant: it misses timer ticks, and integrates over them.
     Each sample (stamp, y, effort) must be what the rig gives after the wall time its stamp
     says, driven by the efforts received; 3 V for 4 s, then the "controller" stops: 0 V after
-    ``command_timeout``. Before, the wire advanced one period per tick (64 % of real time).
+    ``command_timeout``. A wire that advanced one period per tick would fall behind the clock.
     """
     from sma_laguerre_control.plant import SingleWire
     from sma_laguerre_control.scenario.rigs import load_rig
@@ -330,8 +329,8 @@ def test_one_glitched_measurement_from_another_publisher_changes_nothing(tmp_pat
     """
     A second publisher on joint_states sends position = 10 m once (a glitch, a bad cable).
 
-    Before, the loop went to 3 V for good: 20 s later the wire sat at its full stroke
-    (4.27 mm) for a 2 mm reference. Now the guard holds the command for that sample.
+    Fed to the identifier, it would leave the loop at 3 V for good, the wire at its full
+    stroke for a 2 mm reference; the guard holds the command for that sample instead.
     """
     domain = 123
     positions, commands, statuses = [], [], []
@@ -388,7 +387,7 @@ def test_lockstep_pauses_loudly_when_the_reference_generator_dies(tmp_path):
     """
     Without its stamped references a lockstep sample waits: it never goes on with other data.
 
-    (Before, a timeout let the run go on with the last reference: a result that depended on
+    (A timeout that let the run go on with the last reference would make the result depend on
     the machine's load.) The controller says why on its log and on /diagnostics.
     """
     domain = 117
@@ -473,8 +472,8 @@ def test_a_parameter_batch_is_checked_whole_and_applied_only_when_accepted(tmp_p
     """
     set_parameters_atomically: validated on the merged values; a refused batch changes nothing.
 
-    Before, [voltage_min 1.0, voltage_max 0.5] was refused but left the law at u_min = 1.0
-    while the parameter read 0.0, and the valid pair [4.0, 5.0] was refused.
+    [voltage_min 1.0, voltage_max 0.5] is refused and leaves the law as it was; the pair
+    [4.0, 5.0], valid only together, is accepted.
     """
     domain = 119
     with Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph, \

@@ -1,5 +1,5 @@
 """
-``pip install .`` alone, in a clean venv, gives working offline tools (issue 12).
+``pip install .`` alone, in a clean venv, gives working offline tools.
 
 Without the Makefile and its requirements.txt install, the package's own dependencies must
 bring what the tools import at run time: numpy, PyYAML, rosbags, matplotlib, pyserial. The

@@ -240,7 +240,7 @@ def test_robust_profile_recovers_from_one_glitched_measurement():
     A single sample of 10 m (a bad cable): the robust loop tracks the next steps again.
 
     (The paper profile's identifier is left with huge weights of the wrong sign and the law
-    at 0 V for good; issue 9 is about refusing such samples in the first place.)
+    at 0 V for good; the sample guard refuses such samples in the first place.)
     """
     from sma_laguerre_control import analysis
     from sma_laguerre_control.experiments import runs as ex

@@ -80,9 +80,9 @@ def board(link):
     its thread asks for the realtime scheduler (SCHED_FIFO 60, as the plant's realtime thread
     has it), else a higher priority (nice -10); neither without the right to. When it comes
     late all the same, it sends the samples of the periods it missed (``catch_up``): a board
-    does not miss its ticks. Skipped, they were samples lost on the line to the plant: in a
-    slow hour of this host, 190 of 10 000 in 10 s under SCHED_FIFO, 620 under nice -10, and
-    bursts of 21-47 in 100 made the plant cut the wire for a line fault no test injected.
+    does not miss its ticks. Skipped, they would be samples lost on the line to the plant: on
+    a busy host they come in bursts that make the plant cut the wire for a line fault no
+    test injected.
     """
     emulator = Emulator('single_wire', 'realtime', link=link, catch_up=True)
     policy, param = os.sched_getscheduler(0), os.sched_getparam(0)  # on Linux, this thread's
@@ -543,11 +543,11 @@ def test_a_stuck_sensor_is_caught_by_the_controllers_guard(tmp_path):
           f'plant published {published:.0%} of the samples meanwhile')
     assert fault.message.endswith(reason) and 'stuck' in reason  # the controller's decision
     assert guard.stuck_faults == 1 and declared < clean
-    # 2000 identical samples (stuck_time / dt), counted in those the plant published (85 to
-    # 92 % of them, on this machine): about 2.3 s; then the realtime loop's latency. The
+    # 2000 identical samples (stuck_time / dt), counted in those the plant published (most,
+    # not all of them, in realtime): more than 2 s; then the realtime loop's latency. The
     # replay counts the samples this probe received and the controller those it received;
-    # each misses a few the other has, so over 2000 samples the two 2000ths lie up to 138 ms
-    # apart (six runs: 0 to 138 ms): 400 ms allowed. From there to the end of the fault, every
+    # each misses a few the other has, so over 2000 samples the two 2000ths lie apart by a
+    # part of a second: 400 ms allowed. From there to the end of the fault, every
     # sample on the wire is at 0 V (``zero``, above).
     assert stamps[zero] - before_ns <= 4.5e9 and stamps[zero] - stamps[declared] <= 400 * MS
     assert stamps[clean - 1] - stamps[zero] >= 250 * MS  # through the 0.3 s waited, at least

@@ -1,5 +1,5 @@
 """
-The plant node's serial backend over DDS, against the device emulator on a pty (issue 11).
+The plant node's serial backend over DDS, against the device emulator on a pty.
 
 The emulator (``hardware.emulator.Emulator``: rig A behind a pseudo-terminal, the firmware's
 rules) runs in this process, so that a test can inject its faults; the nodes run as processes

@@ -177,9 +177,9 @@ def _read_mcap_file(path: Path, reader: Any, wanted: list, counts: dict[str, int
     """
     Give ``take`` the wanted messages of a one-file mcap bag in file order; False if not.
 
-    *Decision* (issue 12): rosbags' reader merges the chunks' messages one by one through a
-    heap: 6.6 s of the demo bag's 960 000 messages, where reindex's ``McapSource`` streams
-    them in 1.9 s. Its result is used only where it is rosbags' result: one .mcap file
+    *Decision*: rosbags' reader merges the chunks' messages one by one through a heap, where
+    reindex's ``McapSource`` streams them in file order, several times faster on a bag of a
+    whole protocol. Its result is used only where it is rosbags' result: one .mcap file
     without per-message compression, every record readable, the message count of every
     topic the bag's summary's, and the log times in order (as a recorder writes them). Any
     other bag, or one of those checks failing after the reading, returns False: rosbags reads

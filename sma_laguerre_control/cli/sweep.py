@@ -66,7 +66,7 @@ class Rigs:
 
 def grid(rigs: Rigs) -> list[dict[str, Any]]:
     """
-    Return the robustness grid's configurations (issue 8), as Spec keyword arguments.
+    Return the robustness grid's configurations, as Spec keyword arguments.
 
     Rig A x N in {2, 5} x Hp in {3, 15, 30} (DF-RLS), rig A x N in {2, 5} x Hp = 3 with
     exponential forgetting (0.99), rig B x N in {2, 5} x Hp = 3. The controller settings are

@@ -152,7 +152,7 @@ class LockstepSync:
 COUNTED = tuple(int(flags) for flags in (
     LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
     LawStatus.SIGN_VIOLATED, LawStatus.INVALID))
-"""Status masks counted per sample, as ints: IntFlag arithmetic costs 10x more at 1 kHz."""
+"""Status masks counted per sample, as ints: IntFlag arithmetic costs far more at 1 kHz."""
 
 
 class Window(NamedTuple):

@@ -31,7 +31,7 @@ TARGETS = (
     ('every rig A configuration: MST <= 8 s, every step settled', 'A MST', lambda v: v <= 8.0),
     ('rig B: MSSE <= 0.5 %', 'B MSSE', lambda v: v <= 0.5),
 )
-"""Issue 8's targets for the robust profile: (text, key of ``worst``, test)."""
+"""The robust profile's targets over the grid: (text, key of ``worst``, test)."""
 
 
 def fmt(value: float | None, digits: int = 1) -> str:
@@ -162,7 +162,7 @@ def _robustness(results: list[ex.Result]) -> list[str]:
         return []
     seeds = sorted({r.spec.seed for r in runs})
     lines = ['## Robustness: the grid under both profiles', '',
-             f'The grid of issue 8 on the full protocol for sensor seeds '
+             f'The robustness grid on the full protocol for sensor seeds '
              f'{", ".join(map(str, seeds))}: rig A x N in {{2, 5}} x Hp in {{3, 15, 30}} '
              '(DF-RLS 0.5), rig A x N in {2, 5} x Hp = 3 with exponential forgetting 0.99, '
              'rig B x N in {2, 5} x Hp = 3 (its protocol scaled by 0.5 and shifted by '

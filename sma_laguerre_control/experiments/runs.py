@@ -48,7 +48,7 @@ PAPER_TABLE2 = {
 """The paper's Table 2: (Hp, r) -> (MO %, MST s, MSSE %, MOS %), None for n.a."""
 FREQUENCIES = (0.01, 0.02, 0.05, 0.1, 0.15, 0.2)
 """
-The sine runs of the frequency experiment, Hz (issue 12: 0.01 to 0.2 Hz).
+The sine runs of the frequency experiment, Hz (0.01 to 0.2 Hz: the band of the paper's steps).
 
 0.15 Hz because the ratio falls from about 1 at 0.1 Hz to under 0.5 at 0.2 Hz on both rigs.
 """

@@ -288,10 +288,9 @@ class Emulator:
         sent them on time; up to ``CATCH_UP_LIMIT`` periods, the rest skipped. The periods sent
         late do not count towards the board's command timeout. Default: skip
         them all, so that the host sees them lost on the line, as from a board that missed
-        its ticks. *Decision* (2026-12-17): the fault tests catch up. Sharing a slow host with
-        the plant, the identifier and the controller, this thread missed 2 to 6 % of its
-        ticks, in bursts of more than 20 in 100, and the plant rightly cut the wire for a
-        line fault the test had not injected.
+        its ticks. *Decision*: the fault tests catch up. Sharing a slow host with the plant,
+        the identifier and the controller, this thread can miss ticks in bursts, and the
+        plant then rightly cuts the wire for a line fault the test did not inject.
 
     """
 

@@ -1,7 +1,7 @@
 """
 Messages taken and given raw: the numbers a 1 kHz path needs, without a message object.
 
-*Decision* (issue 12): at 1 kHz rclpy's conversion between Python message objects and C
+*Decision*: at 1 kHz rclpy's conversion between Python message objects and C
 (a Header, a Time, lists, the names' strings) cost more than the callbacks' own work. The
 readers take the numbers from the CDR bytes, the writers patch them into bytes serialised
 once; both are tested to the bit against rclpy's own serialisation (test_contract).
@@ -28,11 +28,11 @@ def read_sample(data: bytes) -> tuple[int, int, float, float] | None:
     """
     Return (sec, nanosec, position[0], effort[0]) of a raw joint_states message (NaN if empty).
 
-    *Decision* (issue 12): the identifier and the controller subscribe raw and read these four
-    numbers from the CDR bytes (``contract.joint_state_first``, 4 us here) instead of having
-    rclpy build a JointState (28 us: a Header, a Time, three lists and the names' strings),
-    twice per sample; to the bit the same numbers. What that reader does not take (big
-    endian) is deserialised as before; None if even that fails (not a JointState).
+    *Decision*: the identifier and the controller subscribe raw and read these four numbers
+    from the CDR bytes (``contract.joint_state_first``) instead of having rclpy build a
+    JointState (a Header, a Time, three lists and the names' strings), twice per sample; to
+    the bit the same numbers, in a fraction of the time (docs/benchmarks.md). What that reader
+    does not take (big endian) is deserialised; None if even that fails (not a JointState).
     """
     first = joint_state_first(data)
     if first is not None:
@@ -66,9 +66,9 @@ def read_weights(data: bytes) -> tuple[int, Sequence[float]] | None:
     """
     Return (layout.data_offset, data) of a raw laguerre_weights message, or None.
 
-    ``contract.float64_multiarray`` reads them (rclpy's Float64MultiArray took 10 us: the
-    layout, its dimensions' strings and an array per message); what it does not take (big
-    endian) is deserialised; None if even that fails.
+    ``contract.float64_multiarray`` reads them (rclpy's Float64MultiArray builds the layout,
+    its dimensions' strings and an array per message); what it does not take (big endian) is
+    deserialised; None if even that fails.
     """
     array = float64_multiarray(data)
     if array is not None:

@@ -36,7 +36,8 @@ def stop_requested() -> bool:
     Return True once SIGINT or SIGTERM has arrived or ROS has been shut down.
 
     ``main_for_all`` has the context set the flag at its shutdown, so that this is one flag
-    test per spin: asking ``rclpy.ok()`` each time took 7 % of a composed lockstep run.
+    test per spin: asking ``rclpy.ok()`` each time is a call into rcl, and a composed lockstep
+    run spins several times per sample.
     """
     return _STOP.is_set() or (not _WATCHED and not rclpy.ok())
 
@@ -87,10 +88,11 @@ def events_executor() -> bool:
     """
     Return whether the nodes spin on rclpy's EventsExecutor (``SMA_EXECUTOR``, default events).
 
-    *Decision* (issue 12): the EventsExecutor (rclpy.experimental, C++) takes a third of the
-    SingleThreadedExecutor's CPU per message; the lockstep graph runs twice as fast on it, to
-    the same samples bit for bit (test_nodes). ``SMA_EXECUTOR=single`` goes back to the
-    SingleThreadedExecutor, should the experimental one misbehave somewhere.
+    *Decision*: the EventsExecutor (rclpy.experimental, C++) takes much less CPU per message
+    than the SingleThreadedExecutor, and the lockstep graph runs faster on it
+    (docs/benchmarks.md), to the same samples bit for bit (test_nodes).
+    ``SMA_EXECUTOR=single`` goes back to the SingleThreadedExecutor, should the experimental
+    one misbehave somewhere.
     """
     choice = os.environ.get('SMA_EXECUTOR', 'events')
     if choice not in EXECUTORS:
@@ -163,8 +165,8 @@ def main_for_all(node_classes: Sequence[type[Node]], args: Sequence[str] | None 
 
     Once the nodes are made, what the process holds so far (rclpy, numpy, the nodes: some
     hundred thousand objects) is frozen out of the garbage collector (``gc.freeze``): a full
-    collection then looks only at what was made since. Before, one took about 15 ms, and a
-    realtime plant's 1 kHz tick missed 15 periods each time.
+    collection then looks only at what was made since; a full collection of the startup's
+    objects would take longer than several 1 kHz periods of a realtime plant.
     """
     faulthandler.enable()  # a crash in the middleware prints the Python stack to the log
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # so does a hang (Graph.stop)

@@ -2,7 +2,8 @@
 QoS profiles of the topics, chosen per topic (docs/nodes.md, "Topics and QoS", says why).
 
 - ``SAMPLE_QOS`` for joint_states, voltage_command, voltage_left/right, laguerre_weights,
-  reference_stamped and recorder/progress: reliable, keep last 100, volatile. Lockstep runs
+  reference_stamped, and the plant's subscription to recorder/progress (which the recorder
+  publishes keep last 10): reliable, keep last 100, volatile. Lockstep runs
   need every sample and a bag must hold every sample; on loopback reliable costs little. The
   depth covers a subscriber whose middleware thread lags by up to 100 messages on a loaded
   machine (the lockstep nodes never lag by more than one sample, and the lockstep plant

@@ -9,13 +9,13 @@ stamped on receipt: with the system clock, or with ``use_sim_time`` the latest /
 received (as ``ros2 bag record --use-sim-time``). The bag is closed, complete and readable,
 on SIGINT and SIGTERM.
 
-*Decision* (issue 12): with ``use_sim_time`` the recorder reads /clock itself, raw (the
-stamp from the CDR bytes, as the progress below), and takes rclpy's TimeSource subscription
-away: that one deserialised each /clock message, made a Time and set the node clock's
-override, and each message written asked the clock for a Time again; together about a tenth
-of a composed lockstep run. The node's clock (the stamps of its /diagnostics) is set from
-the latest /clock every 0.1 s of wall time. ``use_sim_time`` is read at the start only: a
-change while recording is refused with the reason (the bag would mix two clocks).
+*Decision*: with ``use_sim_time`` the recorder reads /clock itself, raw (the stamp from the
+CDR bytes, as the progress below), and takes rclpy's TimeSource subscription away: that one
+deserialises each /clock message, makes a Time and sets the node clock's override, and each
+message written would ask the clock for a Time again: work at every sample of a lockstep run.
+The node's clock (the stamps of its /diagnostics) is set from the latest /clock every 0.1 s of
+wall time. ``use_sim_time`` is read at the start only: a change while recording is refused
+with the reason (the bag would mix two clocks).
 
 ``storage``: mcap (default) or sqlite3; the format is rosbag2 version 9 (Jazzy).
 
@@ -92,9 +92,9 @@ CHUNK_PERIOD = 0.1
 """
 Wall time between two writes of the bag's mcap chunk to its file, s: what SIGKILL can lose.
 
-Closing a chunk costs about 0.6 us per message in rosbags (its message index is written one
-integer at a time): 3 ms for the 5000 messages of a second at 1 kHz, which held a composed
-realtime plant's tick once a second; every 0.1 s it is 0.3 ms.
+Closing a chunk costs rosbags time per message (its message index is written one integer at
+a time), so a chunk of a whole second would hold a composed realtime plant's tick once a
+second; a chunk every 0.1 s is a tenth of that work at a time.
 """
 CHUNKS_PER_SYNC = round(FLUSH_PERIOD / CHUNK_PERIOD)
 """Chunk writes per fsync."""
@@ -165,11 +165,12 @@ class Syncer:
     """
     fsync a file on a thread of its own, so that the executor's thread never waits for a disk.
 
-    An fsync of the bag takes 3-5 ms here (the mcap chunk of the last second): on the
-    executor's thread that held every callback of the process, and a composed realtime plant's
-    1 kHz tick was late once a second. ``request(fd)`` returns at once; the thread syncs the
-    descriptor (a request made while one is under way is merged with the next). ``stop()``
-    waits for the sync under way and ends the thread: call it before the file is closed.
+    An fsync of the bag takes milliseconds (the mcap chunks of the last second): on the
+    executor's thread it would hold every callback of the process, and a composed realtime
+    plant's 1 kHz tick would come late once a second. ``request(fd)`` returns at once; the
+    thread syncs the descriptor (a request made while one is under way is merged with the
+    next). ``stop()`` waits for the sync under way and ends the thread: call it before the
+    file is closed.
     """
 
     def __init__(self) -> None:

@@ -72,7 +72,7 @@ class ReferenceGeneratorNode(ParameterizedNode):
         self._dt = 1.0 / v['sample_rate']
         self._publisher = self.create_publisher(Float64, REFERENCE, LATCHED_QOS)
         # Raw: only the sample's stamp is needed, read from the CDR bytes (contract.header_stamp)
-        # without deserialising the JointState (about 4 % of a composed lockstep run's time).
+        # without deserialising the JointState at every sample.
         self.create_subscription(JointState, MEASUREMENT, self._on_sample, SAMPLE_QOS, raw=True)
         self._dt_ns = int(round(1e9 / v['sample_rate']))
         self._stamped: JointStateBytes | None = None  # what is published in lockstep mode
