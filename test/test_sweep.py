@@ -36,6 +36,7 @@ def test_short_sweep_writes_report_and_json(tmp_path, capsys):
     assert '## Table 2' in text and '### Profile `robust`' in text and 'PI tuning (SIMC' in text
     for prof in ('paper', 'robust'):
         assert (report.parent / 'figures' / prof / 'fig8_horizon.png').exists()
+        assert (report.parent / 'figures' / prof / 'overview.png').exists()  # the demo's
     out = capsys.readouterr().out
     assert '[33/33]' in out  # progress
 

@@ -3,8 +3,8 @@ One figure of a whole run (``analyze --figure``, ``make demo``): stacked panels 
 
 Output and reference (mm), the command (V) with the voltage limits, the identified Laguerre
 weights, and the sign condition (45) over time. ROS-free, and free of the core too: the sign
-margins come computed (``SignMargins``; ``cli.analyze.sign_margins`` takes them from
-``core.loop.sign_constraint``). matplotlib is imported when a figure is drawn.
+margins come computed (``SignMargins``, from ``core.loop.sign_shares``: ``analyze`` and the
+``sweep`` report make them). matplotlib is imported when a figure is drawn.
 """
 
 from __future__ import annotations

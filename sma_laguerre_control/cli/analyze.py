@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from dataclasses import replace
 import json
 from pathlib import Path
 import sys
@@ -56,8 +55,7 @@ import numpy as np
 
 from . import common as cli
 from .. import analysis, contract
-from ..core.loop import (
-    LoopSettings, make_model, prior_weights, profile, PROFILES, sign_constraint)
+from ..core.loop import LoopSettings, make_model, profile, PROFILES, sign_shares
 from ..core.model_input import ModelInput
 from ..scenario.files import ScenarioError
 from ..scenario.rigs import Rig
@@ -162,23 +160,14 @@ def sign_margins(signals: analysis.BagSignals, settings: LoopSettings,
     """
     Return the sign condition (45) at each weights message of the bag; None without weights.
 
-    The two half-spaces of ``loop.sign_constraint`` (gain_sign Phi and gain_sign times the
-    static gain, from the run's Laguerre model and horizon), taken whatever the profile's
-    projection, each as a share of its value at the profile's initial weights; the floors
-    are the projection's when the profile projects. Raises ValueError for settings whose
-    initial weights are on the wrong side (sign_constraint refuses them).
+    ``loop.sign_shares``: gain_sign Phi and gain_sign times the static gain, as shares of the
+    profile's initial weights'. Raises ValueError for settings whose initial weights are on
+    the wrong side (sign_constraint refuses them).
     """
     if signals.weights is None or signals.weights_time is None:
         return None
-    prior = prior_weights(settings, dt)
-    projected = settings.projection != 'none'
-    constraint = sign_constraint(replace(settings, projection='covariance'), dt, prior)
-    normals, floors = cast('tuple[np.ndarray, np.ndarray]', constraint)  # never None: projects
-    at_prior = normals @ prior
-    margins = signals.weights @ normals.T / at_prior
-    return analysis.SignMargins(
-        signals.weights_time, margins[:, 0], margins[:, 1] if normals.shape[0] > 1 else None,
-        tuple(float(f) for f in floors / at_prior) if projected else ())
+    phi, static, floors = sign_shares(settings, dt, signals.weights)
+    return analysis.SignMargins(signals.weights_time, phi, static, floors)
 
 
 def resistances(rig: Rig) -> tuple[float, float]:

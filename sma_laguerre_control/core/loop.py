@@ -222,6 +222,29 @@ def sign_constraint(settings: LoopSettings, dt: float,
     return normals, floors
 
 
+def sign_shares(settings: LoopSettings, dt: float, weights: ArrayLike
+                ) -> tuple[FloatArray, FloatArray | None, tuple[float, ...]]:
+    """
+    Return the sign condition (45) of weights: (phi, static gain, floors), shares of the prior's.
+
+    The two half-spaces of ``sign_constraint`` (gain_sign Phi and gain_sign times the static
+    gain, from the run's Laguerre model and horizon), taken whatever the profile's projection,
+    at each row of ``weights``, as shares of their values at the profile's initial weights, so
+    that 1 is the prior model and 0 the edge; the static gain's is None with one weight (the
+    same constraint). ``floors``: the projection's, as the same shares, when the settings
+    project (else empty). Raises ValueError for settings whose initial weights are on the
+    wrong side (``sign_constraint`` refuses them).
+    """
+    prior = prior_weights(settings, dt)
+    constraint = sign_constraint(replace(settings, projection='covariance'), dt, prior)
+    assert constraint is not None  # 'covariance' projects
+    normals, floors = constraint
+    at_prior = normals @ prior
+    margins = np.atleast_2d(np.asarray(weights, dtype=float)) @ normals.T / at_prior
+    return (margins[:, 0], margins[:, 1] if normals.shape[0] > 1 else None,
+            tuple(float(f) for f in floors / at_prior) if settings.projection != 'none' else ())
+
+
 def make_identifier(settings: LoopSettings,
                     dt: float = 1e-3) -> DirectionalForgettingRLS | ExponentialForgettingRLS:
     """Return the identifier that ``settings`` names, with its prior and constraint."""

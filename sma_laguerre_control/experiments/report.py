@@ -17,7 +17,7 @@ import numpy as np
 
 from . import runs as ex
 from .. import analysis
-from ..core.loop import profile
+from ..core.loop import profile, sign_shares
 
 TARGETS = (
     ('no unstable run in the robustness grid', 'unstable runs', lambda v: v == 0),
@@ -550,7 +550,39 @@ def _figures(results: list[ex.Result], folder: Path) -> dict[str, Path]:
             written[f'{prof}/{name}'] = path
         if _bode(results, prof, out / FREQUENCY_FIGURE):
             written[f'{prof}/{FREQUENCY_FIGURE}'] = out / FREQUENCY_FIGURE
+        overview = _overview(results, prof, out / OVERVIEW_FIGURE)
+        if overview is not None:
+            written[f'{prof}/{OVERVIEW_FIGURE}'] = overview
     return written
+
+
+OVERVIEW_FIGURE = 'overview.png'
+"""The adaptive baseline run drawn as ``analyze --figure`` draws a bag: what make demo shows."""
+
+
+def _overview(results: list[ex.Result], prof: str, path: Path) -> Path | None:
+    """
+    Draw the profile's adaptive baseline run (rig A, the variable steps) as the demo's figure.
+
+    The demo's graph reproduces this run bit for bit, so its bag's ``analyze --figure`` and
+    this figure show the same signals (this one from every 20th sample the run kept).
+    """
+    runs = [r for r in results if r.spec.experiment == 'baseline' and r.spec.profile == prof
+            and r.spec.controller != 'pi' and 'weights' in r.signals]
+    if not runs:
+        return None
+    run = runs[0]
+    s, settings = run.signals, run.settings
+    time = s['time']
+    signals = analysis.BagSignals(time=time, output=s['output'], applied=s['command'],
+                                  reference=s['reference'], command_time=time,
+                                  command=s['command'], weights_time=time,
+                                  weights=s['weights'], topics={}, missing=[])
+    phi, static, floors = sign_shares(settings, ex.DT, s['weights'])
+    sign = analysis.SignMargins(time, phi, static, floors)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return analysis.overview(signals, path, (settings.voltage_min, settings.voltage_max), sign,
+                             title=f'{run.spec.label}, profile {prof} (what make demo shows)')
 
 
 def _profile_table(results: list[ex.Result]) -> list[str]:
