@@ -30,15 +30,25 @@ check: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/python -m pytest -m linter -q
 
+# Every benchmark prints its figures and writes them as JSON into BENCH_RUNS (a scratch folder,
+# emptied first); bench/page.py then writes docs/benchmarks.md from them. The host-speed probe
+# (bench_core.py --probe) runs first and last.
+BENCH_RUNS := runs/bench
+REALTIME := $(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60
+
 bench: $(STAMP)
-	$(BIN)/python bench/bench_core.py
-	$(BIN)/python bench/bench_plant.py
-	$(BIN)/python bench/bench_blas.py
-	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60
-	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder
-	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder --processes plant-apart
-	$(ROS_ENV) $(BIN)/python bench/bench_realtime.py --seconds 60 --recorder --processes composed
-	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol
+	rm -rf $(BENCH_RUNS) && mkdir -p $(BENCH_RUNS)
+	$(BIN)/python bench/bench_core.py --probe --json $(BENCH_RUNS)/probe_start.json
+	$(BIN)/python bench/bench_core.py --json $(BENCH_RUNS)/core.json
+	$(BIN)/python bench/bench_plant.py --json $(BENCH_RUNS)/plant.json
+	$(BIN)/python bench/bench_blas.py --json $(BENCH_RUNS)/blas.json
+	$(REALTIME) --json $(BENCH_RUNS)/realtime_separate.json
+	$(REALTIME) --recorder --json $(BENCH_RUNS)/realtime_separate_recorder.json
+	$(REALTIME) --recorder --processes plant-apart --json $(BENCH_RUNS)/realtime_apart_recorder.json
+	$(REALTIME) --recorder --processes composed --json $(BENCH_RUNS)/realtime_composed_recorder.json
+	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol --json $(BENCH_RUNS)/lockstep.json
+	$(BIN)/python bench/bench_core.py --probe --json $(BENCH_RUNS)/probe_end.json
+	$(BIN)/python bench/page.py --out docs/benchmarks.md $(BENCH_RUNS)
 
 # docs/parameters.md and the comments of config/*.yaml, from the parameter declarations.
 docs: $(STAMP)

@@ -8,7 +8,8 @@ discovery and the nodes' start are in it, so a longer run comes out a little che
 sample. ``SMA_EXECUTOR=single`` measures the SingleThreadedExecutor instead.
 
 ``--protocol`` then runs the whole 240 s protocol on rig A, composed, without and with the
-recorder, and prints its wall time (issue 12's target: under 80 s).
+recorder, and prints its wall time (issue 12's target: under 80 s). ``--json FILE`` also
+writes the figures to FILE (bench/common.py).
 """
 
 import argparse
@@ -18,15 +19,21 @@ import sys
 import tempfile
 import time
 
+import common
 from sma_laguerre_control.nodes.graph import Graph, RIG_NODES
 
 START_DELAY = 0.5
 
 
+def graph_nodes(rig: str, recorder: bool) -> list[str]:
+    """Return the nodes of a rig's graph, with or without the recorder."""
+    return [n for n in RIG_NODES[rig] if recorder or n != 'recorder']
+
+
 def run(rig, recorder, composed, duration, domain):
     """Return the wall time of one lockstep run, s (less the start delay)."""
     folder = Path(tempfile.mkdtemp(prefix='bench_lockstep_'))
-    names = [n for n in RIG_NODES[rig] if recorder or n != 'recorder']
+    names = graph_nodes(rig, recorder)
     listeners = len([n for n in names if n in ('recorder', 'identifier', 'controller',
                                                'reference_generator')])
     nodes = {}
@@ -57,16 +64,20 @@ def run(rig, recorder, composed, duration, domain):
 
 
 def main():
+    """Print the figures (and write them with ``--json``)."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--duration', type=float, default=20.0)
     parser.add_argument('--protocol', action='store_true',
                         help='also the whole protocol on rig A, composed (about 3 minutes)')
     parser.add_argument('--only-protocol', action='store_true',
                         help='the whole protocol only')
+    common.add_json_option(parser)
     args = parser.parse_args()
+    started = common.now()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     executor = os.environ.get('SMA_EXECUTOR', 'events')
     print(f'lockstep, {args.duration:g} s simulated per graph, {executor} executor')
+    results = {'executor': executor, 'graph_simulated_s': args.duration, 'graphs': []}
     domain = 90
     for rig in () if args.only_protocol else ('single_wire', 'antagonistic'):
         for recorder in (False, True):
@@ -77,16 +88,29 @@ def main():
                 print(f'  {rig:12s} {"with" if recorder else "without"} recorder, '
                       f'{"composed " if composed else "separate "}: {1e3 * wall / samples:.3f} ms '
                       f'per sample ({args.duration / wall:.1f} x real time)', flush=True)
+                results['graphs'].append({
+                    'rig': rig, 'recorder': recorder, 'nodes': graph_nodes(rig, recorder),
+                    'processes': 'composed' if composed else 'separate', 'wall_s': wall,
+                    'ms_per_sample': 1e3 * wall / samples,
+                    'times_real_time': args.duration / wall})
     if args.protocol or args.only_protocol:
         from sma_laguerre_control.scenario.references import load_reference
         seconds = load_reference('variable_steps').duration
         print(f'the whole protocol ({seconds:g} s simulated), rig A, composed:')
+        results['protocol_simulated_s'] = seconds
+        results['protocol'] = []
         for recorder in (False, True):
             wall = run('single_wire', recorder, True, seconds, domain)
             domain += 1
             print(f'  {"with" if recorder else "without"} recorder: {wall:.1f} s of wall time '
                   f'({seconds / wall:.2f} x real time, {1e3 * wall / (seconds * 1000 + 1):.3f} '
                   'ms per sample)', flush=True)
+            results['protocol'].append({
+                'rig': 'single_wire', 'recorder': recorder,
+                'nodes': graph_nodes('single_wire', recorder), 'processes': 'composed',
+                'wall_s': wall, 'ms_per_sample': 1e3 * wall / (seconds * 1000 + 1),
+                'times_real_time': seconds / wall})
+    common.write_json(args.json, 'lockstep', started, results)
 
 
 if __name__ == '__main__':

@@ -17,7 +17,8 @@ the recorder too) on an isolated domain, lets the plant run ``--seconds`` of wal
 ``--processes``: ``separate`` (one process per node, as ``ros2 run``), ``composed`` (all in one
 process on one executor), or ``plant-apart`` (the plant alone, the others composed).
 ``--criteria`` records the run, analyses the bag and prints the criteria beside the offline
-loop's for the same protocol and seconds. Asserts nothing.
+loop's for the same protocol and seconds. Asserts nothing. ``--json FILE`` also writes the
+figures to FILE (bench/common.py).
 """
 
 import argparse
@@ -26,6 +27,7 @@ from pathlib import Path
 import tempfile
 import time
 
+import common
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.context import Context
@@ -69,7 +71,9 @@ def main() -> None:
     parser.add_argument('--profile', choices=('robust', 'paper'), default='robust')
     parser.add_argument('--criteria', action='store_true',
                         help='record, analyse, and compare with the offline loop')
+    common.add_json_option(parser)
     args = parser.parse_args()
+    started = common.now()
     folder = Path(tempfile.mkdtemp(prefix='bench_realtime_'))
     bag = folder / 'bag'
     if args.criteria:
@@ -144,9 +148,25 @@ def main() -> None:
           f'{controller.get("missed samples")}, latency mean '
           f'{float(controller.get("latency mean s", "nan")) * 1e6:.0f} us (last second), '
           f'worst seen {worst_latency * 1e6:.0f} us')
+    cpu_percent = {label: 100 * (cpu[label] - start_cpu[label]) / wall
+                   for label in cpu if cpu[label] is not None and start_cpu[label] is not None}
     print('  CPU over the run (% of one core): ' + ', '.join(
-        f'{label} {100 * (cpu[label] - start_cpu[label]) / wall:.0f}'
-        for label in cpu if cpu[label] is not None and start_cpu[label] is not None))
+        f'{label} {value:.0f}' for label, value in cpu_percent.items()))
+    results = {
+        'seconds': args.seconds, 'processes': args.processes, 'recorder': args.recorder,
+        'profile': args.profile,
+        'plant': {'sample_periods': samples, 'published': ticks,
+                  'achieved_rate_hz': number(plant_status.get('achieved rate Hz')),
+                  'late_ticks': late, 'late_ticks_percent': 100 * late / max(ticks, 1),
+                  'missed_periods': missed,
+                  'missed_periods_percent': 100 * missed / max(samples, 1),
+                  'worst_period_ms': number(plant_status.get('max period s'), 1e3),
+                  'scheduling': plant_status.get('scheduling')},
+        'controller': {'commands': count(controller.get('samples')),
+                       'missed_samples': count(controller.get('missed samples')),
+                       'latency_mean_us': number(controller.get('latency mean s'), 1e6),
+                       'latency_worst_us': worst_latency * 1e6},
+        'cpu_percent_of_one_core': cpu_percent}
     if args.recorder:
         stamps = bag_samples(bag)
         span = round((stamps[-1] - stamps[0]) * 1e-6) + 1 if stamps else 0
@@ -154,12 +174,30 @@ def main() -> None:
         print(f'  recorder: {len(stamps)} samples in the bag of {ticks} published; '
               f'{span - len(stamps)} gaps in its span of {span} periods, of which the plant '
               f'missed {missed}: {max(lost, 0)} lost by the recorder')
+        results['bag'] = {'samples': len(stamps), 'published': ticks,
+                          'span_periods': span, 'gaps': span - len(stamps),
+                          'lost': max(lost, 0)}
     if args.criteria:
-        compare(bag, args.seconds, args.profile)
+        results['criteria'] = compare(bag, args.seconds, args.profile)
+    common.write_json(args.json, 'realtime', started, results)
 
 
-def compare(bag: Path, seconds: float, profile: str) -> None:
-    """Print the realtime bag's criteria beside the offline loop's."""
+def number(value: str | None, scale: float = 1.0) -> float | None:
+    """Return a diagnostics value as a number times scale (None if absent or not a number)."""
+    try:
+        return float(value) * scale if value is not None else None
+    except ValueError:
+        return None
+
+
+def count(value: str | None) -> int | None:
+    """Return a diagnostics value as an integer (None if absent or not a number)."""
+    figure = number(value)
+    return None if figure is None else round(figure)
+
+
+def compare(bag: Path, seconds: float, profile: str) -> dict[str, dict[str, float | int]]:
+    """Print the realtime bag's criteria beside the offline loop's; return them."""
     from sma_laguerre_control import analysis
     from sma_laguerre_control.experiments import runs as ex
     signals = analysis.read_bag(bag)
@@ -172,6 +210,9 @@ def compare(bag: Path, seconds: float, profile: str) -> None:
         print(f'    {name:22s} {m.MO:.3f} / {m.MST:.3f} / {m.MSSE:.3f} / {m.MOS:.3f} '
               f'({m.unsettled} not settled)')
     print(f'  MSSE difference {realtime.MSSE - offline.MSSE:+.3f} percentage points')
+    return {name: {'MO_percent': m.MO, 'MST_s': m.MST, 'MSSE_percent': m.MSSE,
+                   'MOS_percent': m.MOS, 'unsettled': m.unsettled}
+            for name, m in (('realtime', realtime), ('offline', offline))}
 
 
 if __name__ == '__main__':

@@ -1,0 +1,448 @@
+"""
+Write docs/benchmarks.md from the benchmarks' JSON results (a developer tool, not installed).
+
+    python bench/page.py --out docs/benchmarks.md runs/bench
+
+``make bench`` runs every benchmark with ``--json`` into runs/bench/ and then this script. The
+arguments are result files (bench/common.py) or folders of them (their ``*.json``). Every
+result that ``make bench`` produces must be among them; otherwise nothing is written and the
+error names what is missing. The page's header describes the machine, the checkout and the
+interpreter that run this script (``make bench`` runs it with the benchmarks' own).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterable
+from dataclasses import dataclass
+from datetime import datetime
+import importlib.metadata
+import json
+import os
+from pathlib import Path
+import platform
+import subprocess
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SINGLE = ('core', 'plant', 'blas', 'lockstep')
+"""The benchmarks that ``make bench`` runs once each."""
+
+PROBES = 2
+"""The host-speed probes of ``make bench``: one at the start of the run, one at the end."""
+
+REALTIME_RUNS = (('separate', False), ('separate', True), ('plant-apart', True),
+                 ('composed', True))
+"""The realtime runs of ``make bench``: (``--processes``, ``--recorder``)."""
+
+PROCESSES = {'separate': 'separate processes', 'plant-apart': 'the plant apart, the others '
+             'composed', 'composed': 'all composed in one process'}
+RIGS = {'single_wire': 'rig A', 'antagonistic': 'rig B'}
+CRITERIA = ('MO_percent', 'MST_s', 'MSSE_percent', 'MOS_percent')
+Record = dict[str, Any]
+
+
+class ResultsError(ValueError):
+    """The results given are not those of one ``make bench``: some missing, or twice."""
+
+
+@dataclass
+class Results:
+    """The results of one ``make bench``, by benchmark."""
+
+    probes: list[Record]
+    single: dict[str, Record]
+    realtime: list[Record]
+    everything: list[Record]
+
+    def span(self) -> tuple[datetime, datetime]:
+        """Return when the first benchmark started and when the last finished."""
+        return (min(started(r) for r in self.everything),
+                max(datetime.fromisoformat(r['finished']) for r in self.everything))
+
+
+@dataclass
+class Host:
+    """The machine, the checkout and the interpreter."""
+
+    cpu: str
+    cores: int
+    kernel: str
+    system: str
+    commit: str
+    dirty: bool
+    python: str
+    numpy: str
+    rclpy: str
+
+
+# --- reading the results ---------------------------------------------------------------------
+
+
+def result_files(paths: Iterable[Path]) -> list[Path]:
+    """Return the JSON files among paths, a folder standing for its ``*.json``."""
+    files: list[Path] = []
+    for path in paths:
+        found = sorted(path.glob('*.json')) if path.is_dir() else [path]
+        files += [f for f in found if f.resolve() not in {g.resolve() for g in files}]
+    return files
+
+
+def started(record: Record) -> datetime:
+    """Return when a benchmark started."""
+    return datetime.fromisoformat(record['started'])
+
+
+def realtime_key(record: Record) -> tuple[str, bool]:
+    """Return a realtime run's (--processes, --recorder)."""
+    return record['results']['processes'], bool(record['results']['recorder'])
+
+
+def realtime_label(key: tuple[str, bool]) -> str:
+    """Return the options of a realtime run, as on the command line."""
+    processes, recorder = key
+    return f'realtime --processes {processes}' + (' --recorder' if recorder else '')
+
+
+def collect(records: dict[Path, Record]) -> Results:
+    """Sort the records by benchmark; raise ResultsError naming what is missing or twice."""
+    problems: list[str] = []
+    by_name: dict[str, list[Path]] = {}
+    for path, record in records.items():
+        by_name.setdefault(record.get('benchmark', '?'), []).append(path)
+    unknown = sorted(set(by_name) - {'probe', 'realtime', *SINGLE})
+    problems += [f'unknown benchmark {name!r} in {", ".join(map(str, by_name[name]))}'
+                 for name in unknown]
+    single = {}
+    for name in SINGLE:
+        paths = by_name.get(name, [])
+        if len(paths) > 1:
+            problems.append(f'{name} twice ({", ".join(map(str, paths))})')
+        elif paths:
+            single[name] = records[paths[0]]
+    missing = [name for name in SINGLE if name not in by_name]
+    probes = sorted((records[p] for p in by_name.get('probe', [])), key=started)
+    if len(probes) < PROBES:
+        missing.append(f'probe ({PROBES} needed, at the start and at the end of the run; '
+                       f'found {len(probes)})')
+    realtime = sorted((records[p] for p in by_name.get('realtime', [])), key=started)
+    keys = [realtime_key(r) for r in realtime]
+    missing += [realtime_label(key) for key in REALTIME_RUNS if key not in keys]
+    problems += [f'{realtime_label(key)} twice' for key in dict.fromkeys(keys)
+                 if keys.count(key) > 1]
+    if missing:
+        problems.insert(0, 'missing benchmark results: ' + ', '.join(missing))
+    if problems:
+        raise ResultsError('; '.join(problems))
+    order = {key: i for i, key in enumerate(REALTIME_RUNS)}
+    realtime.sort(key=lambda r: order.get(realtime_key(r), len(order)))
+    return Results(probes, single, realtime, list(records.values()))
+
+
+def load(paths: Iterable[Path]) -> Results:
+    """Read the result files (or folders of them) and sort them by benchmark."""
+    files = result_files(paths)
+    if not files:
+        raise ResultsError('no result files (*.json) in ' + ', '.join(map(str, paths)))
+    return collect({path: json.loads(path.read_text()) for path in files})
+
+
+# --- the host ---------------------------------------------------------------------------------
+
+
+def cpu_model(cpuinfo: Path = Path('/proc/cpuinfo')) -> str:
+    """Return the CPU's model name, from /proc/cpuinfo (or what platform says)."""
+    try:
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith('model name'):
+                return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown'
+
+
+def operating_system(os_release: Path = Path('/etc/os-release')) -> str:
+    """Return the distribution's name (PRETTY_NAME of /etc/os-release)."""
+    try:
+        for line in os_release.read_text().splitlines():
+            if line.startswith('PRETTY_NAME='):
+                return line.split('=', 1)[1].strip().strip('"')
+    except OSError:
+        pass
+    return platform.system()
+
+
+def git(*args: str) -> str:
+    """Return what a git command prints in the checkout (empty if git fails)."""
+    completed = subprocess.run(['git', '-C', str(ROOT), *args], capture_output=True, text=True)
+    return completed.stdout if completed.returncode == 0 else ''
+
+
+def tracked_changes(porcelain: str, page: Path) -> bool:
+    """Return whether `git status --porcelain` lists a tracked file modified, the page aside."""
+    try:
+        page_name = page.resolve().relative_to(ROOT).as_posix()
+    except ValueError:
+        page_name = ''
+    for line in porcelain.splitlines():
+        if not line or line.startswith(('??', '!!')):
+            continue
+        names = line[3:].split(' -> ')
+        if any(name.strip('"') != page_name for name in names):
+            return True
+    return False
+
+
+def version(*distributions: str) -> str:
+    """Return the version of the first installed distribution of those named."""
+    for name in distributions:
+        try:
+            return importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            continue
+    return 'not installed'
+
+
+def this_host(page: Path) -> Host:
+    """Return the machine, the checkout and the interpreter this script runs on."""
+    return Host(cpu=cpu_model(), cores=os.cpu_count() or 0, kernel=platform.release(),
+                system=operating_system(), commit=git('rev-parse', 'HEAD').strip() or 'unknown',
+                dirty=tracked_changes(git('status', '--porcelain'), page),
+                python=platform.python_version(), numpy=version('numpy'),
+                rclpy=version('ros-jazzy-rclpy', 'rclpy'))
+
+
+# --- formatting -------------------------------------------------------------------------------
+
+
+def fmt(value: float | None, digits: int = 2) -> str:
+    """Format a figure for a table (a dash for None: not measured or not computable)."""
+    return '–' if value is None else f'{value:.{digits}f}'
+
+
+def duration(seconds: float) -> str:
+    """Format a wall time in minutes and seconds."""
+    minutes, rest = divmod(round(seconds), 60)
+    return f'{minutes} min {rest} s' if minutes else f'{rest} s'
+
+
+def utc_offset(moment: datetime) -> str:
+    """Return a time's offset from UTC, as UTC+02:00."""
+    offset = f'{moment:%z}' or '+0000'
+    return f'UTC{offset[:3]}:{offset[3:5]}'
+
+
+def took(*records: Record) -> str:
+    """Return how long benchmarks took, from the first start to the last finish."""
+    end = max(datetime.fromisoformat(r['finished']) for r in records)
+    return duration((end - min(started(r) for r in records)).total_seconds())
+
+
+def table(head: list[str], rows: Iterable[list[str]]) -> list[str]:
+    """Return a markdown table."""
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
+    lines += ['| ' + ' | '.join(cell.replace('|', '\\|') for cell in row) + ' |' for row in rows]
+    return lines + ['']
+
+
+def header(results: Results, host: Host) -> list[str]:
+    """Return the page's title and the description of the run."""
+    start, end = results.span()
+    ended = f'{end:%H:%M:%S}' if end.date() == start.date() else f'{end:%Y-%m-%d %H:%M:%S}'
+    first, last = (p['results']['us_per_call'] for p in (results.probes[0], results.probes[-1]))
+    change = 100 * (last - first) / first
+    kernels = results.single['blas']['results']['kernels']
+    commit = host.commit + (' with uncommitted changes' if host.dirty else '')
+    return [
+        '# Benchmarks', '',
+        'Generated by `make bench` (`bench/page.py` from the JSON results of the scripts in '
+        'bench/); edit those, not this page. What each benchmark measures is in its section, '
+        "and in its script's docstring. The figures come from one run on one machine, and a "
+        "host's speed can change with its load: the host-speed probe, the same call timed at "
+        'the start and at the end of the run, shows whether it did.', '',
+        f'- Run: {start:%Y-%m-%d}, {start:%H:%M:%S} to {ended} ({utc_offset(start)}), '
+        f'{duration((end - start).total_seconds())} in all.',
+        f'- Machine: {host.cpu}, {host.cores} cores; Linux {host.kernel}, {host.system}.',
+        f'- Commit: {commit}.',
+        f'- Python {host.python}, numpy {host.numpy}, rclpy {host.rclpy}.',
+        f'- OpenBLAS kernel: {kernels["default"]} (`OPENBLAS_VERBOSE=2`).',
+        f'- Host-speed probe (`DirectionalForgettingRLS.update` at N = 5, as in '
+        f'`bench_core.py`): {fmt(first)} us at the start ({started(results.probes[0]):%H:%M}), '
+        f'{fmt(last)} us at the end ({started(results.probes[-1]):%H:%M}), {change:+.0f} %.',
+        '']
+
+
+def core_section(record: Record) -> list[str]:
+    """Return the section of bench_core.py."""
+    r = record['results']
+    return [
+        '## Core objects (`bench/bench_core.py`)', '',
+        'The time of one call of each core object, at Laguerre orders N = 2 and N = 5: '
+        f'`timeit` makes {r["calls"]} calls {r["repeats"]} times and the table gives the '
+        'median, in us per call. The RLS updates take the regressors of a random staircase '
+        'through the Laguerre filter; "with leakage and two binding constraints" is DF-RLS '
+        "with the robust profile's leakage (1e-3) and two constraints that always bind. The "
+        '`ClosedLoop.step` rows run the whole controller on one sample, against a first-order '
+        'test plant whose own step is subtracted, on a staircase reference: the paper '
+        'profile identifies and computes on every sample; the robust profile does so at its '
+        'model ticks (one sample in ten), shown as the mean per sample and as the cost of a '
+        'tick. At 1 kHz everything done on a sample has 1000 us. '
+        f'Wall time: {took(record)}.', '',
+        *table(['what', 'N = 2, us', 'N = 5, us'],
+               ([label, fmt(v['N=2']), fmt(v['N=5'])]
+                for label, v in r['us_per_call'].items()))]
+
+
+def plant_section(record: Record) -> list[str]:
+    """Return the section of bench_plant.py."""
+    r = record['results']
+    return [
+        '## Simulated rigs (`bench/bench_plant.py`)', '',
+        'The time of one `step` of each simulated rig at dt = 1 ms, with inputs that vary as in '
+        'closed loop (a voltage that chatters around a working point; for rig B a signed '
+        'command split between its two wires), so that the hysteresis memory and the slider '
+        f'solver do real work: the median of {r["repeats"]} runs of {r["steps"]} steps, in us '
+        f'per step, beside the budget of each rig. Wall time: {took(record)}.', '',
+        *table(['what', 'us per step', 'budget, us'],
+               ([label, fmt(v['measured']), fmt(v['budget'], 0)]
+                for label, v in r['us_per_step'].items()))]
+
+
+def criteria(values: dict[str, float | None]) -> str:
+    """Format MO / MST / MSSE / MOS."""
+    return ' / '.join(fmt(values[name], 3) for name in CRITERIA)
+
+
+def blas_section(record: Record) -> list[str]:
+    """Return the section of bench_blas.py."""
+    r = record['results']
+    kernels = r['kernels']
+    rows = ([run['profile'], run['run'], criteria(run['default']),
+             criteria(run['Sandybridge']),
+             'yes' if criteria(run['default']) == criteria(run['Sandybridge']) else 'no']
+            for run in r['runs'])
+    return [
+        '## Floating-point rounding (`bench/bench_blas.py`)', '',
+        'Both profiles on the full protocol, offline (rig A with N = 5 at Hp = 3 and Hp = 30, '
+        "rig B with N = 2 at Hp = 3), each kernel in a process of its own: once with numpy's "
+        f'default OpenBLAS kernel for this CPU ({kernels["default"]}), once with '
+        f'`OPENBLAS_CORETYPE=Sandybridge` ({kernels["Sandybridge"]}), which rounds '
+        'differently. Each cell is MO % / MST s / MSSE % / MOS % (README, "Criteria"); a dash '
+        'is a criterion that cannot be computed (no step settled). A result that is the same '
+        f'under both kernels does not hinge on rounding. Wall time: {took(record)}.', '',
+        *table(['profile', 'run', f'default kernel ({kernels["default"]})',
+                'OPENBLAS_CORETYPE=Sandybridge', 'the same'], rows)]
+
+
+def realtime_row(record: Record) -> list[str]:
+    """Return a realtime run's row."""
+    r = record['results']
+    plant, controller = r['plant'], r['controller']
+    bag = r.get('bag')
+    graph = (f'rig A, {"with" if r["recorder"] else "without"} the recorder, '
+             f'{PROCESSES.get(r["processes"], r["processes"])}')
+    if r.get('profile', 'robust') != 'robust':
+        graph += f', profile {r["profile"]}'
+    lost = f'{bag["lost"]} of {bag["published"]}' if bag else '(no recorder)'
+    return [graph, f'{plant["late_ticks"]} ({fmt(plant["late_ticks_percent"], 3)} %)',
+            f'{plant["missed_periods"]} ({fmt(plant["missed_periods_percent"], 3)} %)',
+            fmt(plant['worst_period_ms']),
+            f'{fmt(controller["latency_mean_us"], 0)} / {fmt(controller["latency_worst_us"], 0)}',
+            str(controller['missed_samples']), lost,
+            ', '.join(f'{label} {value:.0f}'
+                      for label, value in r['cpu_percent_of_one_core'].items())]
+
+
+def realtime_section(records: list[Record]) -> list[str]:
+    """Return the section of bench_realtime.py."""
+    seconds = ', '.join(dict.fromkeys(f'{r["results"]["seconds"]:g}' for r in records))
+    scheduling = ', '.join(dict.fromkeys(str(r['results']['plant'].get('scheduling'))
+                                         for r in records))
+    return [
+        '## Realtime at 1 kHz (`bench/bench_realtime.py`)', '',
+        "Rig A's graph (identifier, controller, reference_generator and plant, and the "
+        'recorder where the row says so) in realtime mode with the robust profile, on a ROS '
+        f'domain of its own; the plant runs {seconds} s of wall time and the figures are its '
+        "and the controller's final /diagnostics. Late ticks: ticks of the plant's loop that "
+        'find more than one sample period elapsed. Missed periods: the periods the plant '
+        "integrates without publishing a sample (the wire's physics has them all). Worst "
+        "period: the longest time between two ticks. Latency: from the controller's receipt "
+        'of a sample to its command published, the mean over the last second and the worst '
+        "seen. Lost by the recorder: gaps in the bag's sample stamps that the plant did not "
+        'miss, of the samples published. CPU: user and system time of each process over the '
+        'run (one process per node when separate). '
+        f'The plant runs under: {scheduling}. Wall time: {took(*records)}.', '',
+        *table(['graph, processes', 'late ticks', 'missed periods', 'worst period, ms',
+                'latency mean / worst, us', 'missed samples (controller)',
+                'lost by the recorder', 'CPU, % of one core'],
+               (realtime_row(r) for r in records))]
+
+
+def graph_label(run: Record) -> str:
+    """Return a lockstep graph's description."""
+    nodes = [n for n in run['nodes'] if n != 'recorder']
+    label = f'{RIGS.get(run["rig"], run["rig"])}, {len(nodes)} nodes'
+    return label + (', with the recorder' if run['recorder'] else '')
+
+
+def lockstep_section(record: Record) -> list[str]:
+    """Return the section of bench_lockstep.py."""
+    r = record['results']
+    cells: dict[str, dict[str, str]] = {}
+    for run in r['graphs']:
+        cells.setdefault(graph_label(run), {})[run['processes']] = (
+            f'{fmt(run["ms_per_sample"], 3)} ({fmt(run["times_real_time"], 1)} x real time)')
+    lines = [
+        '## Lockstep (`bench/bench_lockstep.py`)', '',
+        'Each graph in lockstep mode, where the plant takes its next step once every node has '
+        'answered the sample (as fast as the nodes allow, the same samples as the offline '
+        f'loop), for {r["graph_simulated_s"]:g} s of simulated time: as separate processes, '
+        "and composed in one process on one executor. The time counts from the plant's start "
+        "to its exit, less its 0.5 s start delay, so the nodes' start and discovery are in it. "
+        f'Executor: `{r["executor"]}` (`SMA_EXECUTOR`). Then the whole protocol on rig A, '
+        f'composed, without and with the recorder. Wall time: {took(record)}.', '',
+        *table([f'graph ({r["graph_simulated_s"]:g} s simulated), ms per sample',
+                'separate processes', 'composed (one process)'],
+               ([label, row.get('separate', '–'), row.get('composed', '–')]
+                for label, row in cells.items()))]
+    if r.get('protocol'):
+        lines += table([f'the whole protocol ({r["protocol_simulated_s"]:g} s simulated), '
+                        'composed', 'wall time, s', 'x real time', 'ms per sample'],
+                       ([graph_label(run), fmt(run['wall_s'], 1),
+                         fmt(run['times_real_time']), fmt(run['ms_per_sample'], 3)]
+                        for run in r['protocol']))
+    return lines
+
+
+def render(results: Results, host: Host) -> str:
+    """Return the page."""
+    lines = header(results, host)
+    lines += core_section(results.single['core'])
+    lines += plant_section(results.single['plant'])
+    lines += blas_section(results.single['blas'])
+    lines += realtime_section(results.realtime)
+    lines += lockstep_section(results.single['lockstep'])
+    return '\n'.join(lines).rstrip('\n') + '\n'
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Write the page from the results given on the command line."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--out', type=Path, default=ROOT / 'docs' / 'benchmarks.md',
+                        help='the page to write (default: docs/benchmarks.md)')
+    parser.add_argument('results', type=Path, nargs='+',
+                        help='result files (--json of the bench scripts), or folders of them')
+    args = parser.parse_args(argv)
+    try:
+        results = load(args.results)
+    except ResultsError as error:
+        raise SystemExit(f'bench/page.py: {error}') from None
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(render(results, this_host(args.out)))
+    print(f'wrote {args.out}')
+
+
+if __name__ == '__main__':
+    main()
