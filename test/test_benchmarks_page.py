@@ -134,7 +134,7 @@ def test_page_has_the_header_and_a_table_per_benchmark(tmp_path):
     assert ['SingleWire.step (rig A)', '2.45', '20'] in tables(parts['plant'])[0]
     blas, = tables(parts['blas'])
     assert blas[2] == ['robust', 'A N=5 Hp=3', '0.321 / 3.236 / 0.027 / –',
-                       '0.654 / 3.236 / 0.027 / –', 'no']
+                       '0.654 / 3.236 / 0.027 / –']
     realtime, = tables(parts['realtime'])
     assert [row[1] for row in realtime[2:]] == [f'{n} (0.012 %)' for n in (101, 102, 103, 104)]
     assert realtime[2][6] == '(no recorder)' and realtime[3][6] == '10 of 59990'
