@@ -1,5 +1,5 @@
 """
-Lockstep speed of the graph: ms of wall time per simulated sample, per graph (issue 12).
+Lockstep speed of the graph: ms of wall time per simulated sample, per graph.
 
 Rig A and rig B, with and without the recorder, each as separate processes (``ros2 run``'s
 way) and composed in one process (``nodes.composed``); ``--duration`` simulated seconds each
@@ -8,8 +8,8 @@ discovery and the nodes' start are in it, so a longer run comes out a little che
 sample. ``SMA_EXECUTOR=single`` measures the SingleThreadedExecutor instead.
 
 ``--protocol`` then runs the whole 240 s protocol on rig A, composed, without and with the
-recorder, and prints its wall time (issue 12's target: under 80 s). ``--json FILE`` also
-writes the figures to FILE (bench/common.py).
+recorder, and prints its wall time (the target: under 80 s, three times real time).
+``--json FILE`` also writes the figures to FILE (bench/common.py).
 """
 
 import argparse

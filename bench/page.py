@@ -228,7 +228,7 @@ def duration(seconds: float) -> str:
 
 
 def utc_offset(moment: datetime) -> str:
-    """Return a time's offset from UTC, as UTC+02:00."""
+    """Return a time's offset from UTC, as UTC+hh:mm."""
     offset = f'{moment:%z}' or '+0000'
     return f'UTC{offset[:3]}:{offset[3:5]}'
 
@@ -327,7 +327,7 @@ def blas_section(record: Record) -> list[str]:
         "rig B with N = 2 at Hp = 3), each kernel in a process of its own: once with numpy's "
         f'default OpenBLAS kernel for this CPU ({kernels["default"]}), once with '
         f'`OPENBLAS_CORETYPE=Sandybridge` ({kernels["Sandybridge"]}), which rounds '
-        'differently. Each cell is MO % / MST s / MSSE % / MOS % (README, "Criteria"); a dash '
+        'differently. Each cell is MO % / MST s / MSSE % / MOS % (docs/analysis.md); a dash '
         'is a criterion that cannot be computed (no step settled). The two columns differ only '
         f'in how the arithmetic rounds. Wall time: {took(record)}.', '',
         *table(['profile', 'run', f'default kernel ({kernels["default"]})',
