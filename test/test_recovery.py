@@ -11,6 +11,7 @@ import random
 import shutil
 import signal
 import tempfile
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
@@ -330,6 +331,7 @@ def nanoseconds(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+@pytest.mark.ros
 def test_progress_carries_the_stamp_of_the_latest_measurement_written(tmp_path):
     domain = 163
     published = [(100 + k, 1000 * k) for k in range(1, 46)]
@@ -356,6 +358,7 @@ def test_progress_carries_the_stamp_of_the_latest_measurement_written(tmp_path):
     assert analysis.read_bag(tmp_path / 'bag').time.size == len(published)
 
 
+@pytest.mark.ros
 def test_with_sim_time_the_recorder_stamps_each_message_with_the_latest_clock(tmp_path):
     """
     use_sim_time: receipt stamps are the latest /clock, read by the recorder's own raw reader.
@@ -402,6 +405,50 @@ def test_with_sim_time_the_recorder_stamps_each_message_with_the_latest_clock(tm
     assert received == clocks
 
 
+@pytest.mark.ros
+def test_a_recorder_closed_writes_what_reached_it_and_no_callback_took(tmp_path):
+    """
+    What reached the recorder's middleware is in the bag, though no callback took it (drain).
+
+    The recorder runs in this process and is never spun after it subscribed: a burst of
+    commands, acknowledged by its middleware, is in the bag after ``close`` only because
+    ``drain`` takes it (the end of a lockstep run, or a recorder behind, leaves such a
+    backlog in a recorder that stops).
+    """
+    import rclpy
+    from rclpy.duration import Duration
+    from std_msgs.msg import Float64
+    from sma_laguerre_control.nodes.recorder import RecorderNode
+    burst = HISTORY_DEPTH * 3 // 4
+    queue = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=burst,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+    rclpy.init(args=['--ros-args', '-p', f'output:={tmp_path / "bag"}', '-p',
+                     'topics:=[voltage_command]'], domain_id=166)
+    try:
+        sender = rclpy.create_node('sender')
+        commands = sender.create_publisher(Float64, 'voltage_command', queue)
+        recorder = RecorderNode()
+        for _ in range(600):  # discovery, by hand: the recorder is never spun
+            recorder._discover()
+            if commands.get_subscription_count() > 0:
+                break
+            time.sleep(0.05)
+        assert commands.get_subscription_count() > 0, 'the recorder never subscribed'
+        for k in range(burst):
+            commands.publish(Float64(data=k * 1e-3))
+        assert commands.wait_for_all_acked(Duration(seconds=30.0))  # in its middleware
+        recorder.close()
+        recorder.destroy_node()
+        sender.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    with AnyReader([tmp_path / 'bag']) as reader:
+        values = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+    assert values == [k * 1e-3 for k in range(burst)]
+
+
+@pytest.mark.ros
 def test_an_optional_topic_that_appears_late_is_still_recorded(tmp_path):
     """After 5 s with only optional topics missing the recorder looks once a second: still."""
     domain = 165
@@ -429,6 +476,7 @@ def test_an_optional_topic_that_appears_late_is_still_recorded(tmp_path):
         assert codes == {'recorder': 0}, graph.failures(codes)
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('storage, domain', [('mcap', 161), ('sqlite3', 162)])
 def test_sigkill_loses_at_most_about_the_last_second(tmp_path, storage, domain):
     """

@@ -94,6 +94,8 @@ class Graph:
             self.params_files = [os.fspath(path) for path in params_file]
         self.log_dir = Path(log_dir) if log_dir else None
         self.processes: dict[str, subprocess.Popen] = {}
+        self.recorders: set[str] = set()
+        """The labels of the processes that run a recorder (``stop`` stops them last)."""
         self._logs: list[IO[bytes]] = []
         self._scratch: tempfile.TemporaryDirectory | None = None
 
@@ -141,6 +143,8 @@ class Graph:
               label: str | None = None) -> subprocess.Popen:
         """Start one node process."""
         label = label or name
+        if name == 'recorder':
+            self.recorders.add(label)
         return self._spawn(self.command(name, params, label=label), label)
 
     def _spawn(self, command: list[str], label: str) -> subprocess.Popen:
@@ -180,10 +184,22 @@ class Graph:
         """
         Signal processes (all by default), wait for them, kill any that hang; exit codes.
 
-        One that hangs gets SIGUSR1 first: the nodes then write every thread's Python stack
-        to their log (faulthandler), so that the hang can be told from the log.
+        The recorders go last: the others first stop and wait until their subscribers have
+        acknowledged what they published (``process.delivered``), and a recorder then takes
+        all of it from its middleware before it closes the bag, so that a bag ends with what
+        the graph published, however loaded the machine. One that hangs gets SIGUSR1 first:
+        the nodes then write every thread's Python stack to their log (faulthandler), so that
+        the hang can be told from the log.
         """
         chosen = list(labels or self.processes)
+        first = [label for label in chosen if label not in self.recorders]
+        codes = self._stop(first, sig, timeout)
+        codes.update(self._stop([label for label in chosen if label in self.recorders], sig,
+                                timeout))
+        return {label: codes[label] for label in chosen}
+
+    def _stop(self, chosen: Sequence[str], sig: int, timeout: float) -> dict[str, int]:
+        """Signal these processes, wait for them, kill any that hang; exit codes."""
         for label in chosen:
             if self.processes[label].poll() is None:
                 self.processes[label].send_signal(sig)

@@ -10,10 +10,12 @@ import os
 import signal
 import sys
 import threading
+from time import monotonic
 from typing import Any, cast
 
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -132,6 +134,9 @@ def spin(nodes: Sequence[Node]) -> None:
 
 TEARDOWN_LIMIT = 5.0
 """Wall time the node's teardown (destroy_node, shutdown) may take before the process exits."""
+ACK_LIMIT = 1.0
+"""Wall time a stopping process waits for its reliable subscribers to acknowledge what it
+published (a subscriber that is gone never does: this only bounds the wait)."""
 
 
 def main_for(node_class: type[Node], args: Sequence[str] | None = None) -> int:
@@ -217,11 +222,32 @@ def _teardown(nodes: Sequence[Node], code: int) -> None:
     watchdog.daemon = True
     watchdog.start()
     try:
+        delivered(nodes)
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     finally:
         watchdog.cancel()
+
+
+def delivered(nodes: Sequence[Node], limit: float = ACK_LIMIT) -> bool:
+    """
+    Wait until every reliable subscriber has acknowledged what the nodes published; True if so.
+
+    A node that stops, its last samples or commands published, lets its subscribers have
+    them: an acknowledged message is in the subscriber's middleware history, where a recorder
+    stopped after it still takes it (``RecorderNode.close``). Bounded by ``limit`` s in all.
+    """
+    deadline = monotonic() + limit
+    for node in nodes:
+        for publisher in list(node.publishers):
+            left = deadline - monotonic()
+            try:
+                if left <= 0.0 or not publisher.wait_for_all_acked(Duration(seconds=left)):
+                    return False
+            except Exception:  # noqa: B902 (rclpy raises RCLError, InvalidHandle: a stop)
+                return False
+    return True
 
 
 def realtime_scheduling(priority: int) -> tuple[str, str | None]:

@@ -259,10 +259,11 @@ class RecorderNode(ParameterizedNode):
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._clock_ns = 0
         """With use_sim_time: the latest /clock received, ns (0 before the first one)."""
+        self._clock_subscriptions: list[Any] = []
         if self._sim_time:
             self._time_source.detach_node()  # rclpy's /clock subscription (see the docstring)
-            self.create_subscription(ClockMessage, CLOCK, self._on_clock, CLOCK_READER_QOS,
-                                     raw=True)
+            self._clock_subscriptions.append(self.create_subscription(
+                ClockMessage, CLOCK, self._on_clock, CLOCK_READER_QOS, raw=True))
         self.add_on_set_parameters_callback(self._refuse_clock_change)
         Diagnostics(self, self._report)
         self.get_logger().info(f'recording to {path} ({v["storage"]}; stamps on receipt from '
@@ -364,9 +365,33 @@ class RecorderNode(ParameterizedNode):
             self.get_logger().error(f'cannot flush {self.path}: {error}',
                                     throttle_duration_sec=10.0)
 
+    def drain(self) -> int:
+        """
+        Write what the subscriptions' middleware holds and no callback has taken; return it.
+
+        At the stop, messages that reached this recorder but waited for the executor would be
+        lost with it: a lockstep run's last answers, or a backlog of a recorder behind. The
+        /clock of the stamps first. At most ``HISTORY_DEPTH`` messages per subscription (what
+        its history can hold), so that publishers still running cannot keep it here.
+        """
+        written = 0
+        for subscription in [*self._clock_subscriptions, *self._raw_subscriptions]:
+            for _ in range(HISTORY_DEPTH):
+                try:
+                    with subscription.handle:
+                        taken = subscription.handle.take_message(subscription.msg_type, True)
+                except Exception:  # noqa: B902 (InvalidHandle, RCLError: nothing to take)
+                    break
+                if taken is None:
+                    break
+                subscription.callback(taken[0])
+                written += 1
+        return written
+
     def close(self) -> None:
-        """Close the bag (writes the metadata and the mcap summary); idempotent."""
+        """Take what is left (``drain``), close the bag (metadata, mcap summary); idempotent."""
         if not self._closed:
+            self.drain()
             self._closed = True
             self._syncer.stop()  # no fsync of a descriptor that close() frees
             self._writer.close()

@@ -76,11 +76,24 @@ class Lockstep:
                                and self.state.node.count_publishers(RECORDER_PROGRESS) > 0)
 
     def recorder_ready(self) -> bool:
-        """Return True unless a recorder is more than ``recorder_window`` samples behind."""
+        """
+        Return True unless a recorder is more than ``recorder_window`` samples behind.
+
+        At the end of the run (the duration reached) it must have written the last sample:
+        the run ends with every sample in the bag, not with a recorder's backlog.
+        """
         state = self.state
-        if not self._wait_recorder or state.samples < self.window:
+        if not self._wait_recorder:
             return True
-        return self.recorded_ns >= sample_stamp_ns(state.samples - self.window, state.dt)
+        window = 0 if self.at_end() else self.window
+        if state.samples < window:
+            return True
+        return self.recorded_ns >= sample_stamp_ns(state.samples - window, state.dt)
+
+    def at_end(self) -> bool:
+        """Return whether the current sample is the last of the run (its duration)."""
+        state = self.state
+        return bool(state.duration) and state.samples * state.dt >= state.duration
 
     def ready(self) -> bool:
         """Return whether the sample is answered and the recorder near: it may go on."""
@@ -141,8 +154,7 @@ class Lockstep:
     def answer(self) -> None:
         """Take the next step if the sample is answered and the recorder is near."""
         if self.ready():
-            state = self.state
-            if state.duration and state.samples * state.dt >= state.duration:
+            if self.at_end():
                 if not self._finished.done():
                     self._finished.set_result(True)
                 return
