@@ -19,13 +19,18 @@ demo: $(STAMP)
 	$(ROS_ENV) $(BIN)/python -m sma_laguerre_control.cli.demo --rig $(RIG) --profile $(PROFILE) \
 		--processes $(PROCESSES)
 
+# Both cores: one xdist worker takes every DDS test in turn (test/conftest.py), the other the
+# rest; WORKERS=0 runs everything in this process.
+WORKERS ?= 2
+XDIST = $(if $(filter 0,$(WORKERS)),,-n $(WORKERS) --dist loadgroup)
+
 test: $(STAMP)
-	$(ROS_ENV) $(BIN)/python -m pytest
+	$(ROS_ENV) $(BIN)/python -m pytest $(XDIST)
 
 # The fast subset for contributors: unit tests, no DDS, no colcon, no sweeps, no long
 # simulations (CONTRIBUTING.md); `make lint` runs flake8, pep257 and mypy alone.
 check: $(STAMP)
-	$(ROS_ENV) $(BIN)/python -m pytest -m 'not integration and not slow and not linter' -q
+	$(ROS_ENV) $(BIN)/python -m pytest $(XDIST) -m 'not integration and not slow and not linter' -q
 
 lint: $(STAMP)
 	$(BIN)/python -m pytest -m linter -q

@@ -67,6 +67,6 @@ setup(
     maintainer_email='maintainers@sma-laguerre-control.invalid',
     description='Laguerre adaptive predictive control of SMA actuators for ROS 2',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    tests_require=['pytest', 'pytest-timeout', 'pytest-xdist'],
     entry_points={'console_scripts': CONSOLE_SCRIPTS},
 )

@@ -52,3 +52,17 @@ def serial_params(emulator):
             'position_per_count': cal.m_per_count, 'position_offset': cal.offset_m,
             'voltage_per_count': cal.volts_per_count, 'current_per_count': cal.amps_per_count,
             'supply_voltage': cal.supply_voltage}
+
+
+DDS_CALLS = ('Graph(', 'probe(', 'rclpy.init(', 'create_node(')
+"""What in a test's own code means nodes started, or talked to over DDS."""
+
+
+def uses_dds(function):
+    """Return whether a test function's own source starts nodes or talks to them over DDS."""
+    import inspect
+    try:
+        source = inspect.getsource(function)
+    except (OSError, TypeError):
+        return False
+    return any(call in source for call in DDS_CALLS)

@@ -100,6 +100,7 @@ def test_the_plant_report_is_read_from_its_diagnostics():
 
 
 @pytest.mark.integration
+@pytest.mark.ros
 def test_reports_come_from_the_plant_over_dds():
     # A stand-in plant publishes its /diagnostics as the node does; the demo's listener on the
     # same domain hands over (samples, simulated s) and leaves the domain cleanly.
