@@ -13,8 +13,8 @@ def probe(domain_id, events=False):
     """
     Yield (node, spin) on the domain: a node of this test process, outside the package.
 
-    ``events``: spin on rclpy's EventsExecutor, which takes a third of the CPU per message of
-    the SingleThreadedExecutor (for a probe that shares the process with a realtime emulator).
+    ``events``: spin on rclpy's EventsExecutor, which takes less CPU per message than the
+    SingleThreadedExecutor (for a probe that shares the process with a realtime emulator).
     """
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)

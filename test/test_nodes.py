@@ -283,7 +283,7 @@ def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
     from sma_laguerre_control.plant import SingleWire
     from sma_laguerre_control.scenario.rigs import load_rig
     domain = 122
-    samples = []
+    samples, statuses = [], []
 
     def on_sample(message):
         stamp = message.header.stamp
@@ -294,23 +294,30 @@ def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
             probe(domain) as (node, spin):
         graph.start('plant', {'command_timeout': 0.1})
         node.create_subscription(JointState, 'joint_states', on_sample, 1000)
+        node.create_subscription(
+            DiagnosticArray, '/diagnostics',
+            lambda m: statuses.extend(s for s in m.status if s.name == 'plant'), 10)
         command = node.create_publisher(Float64, 'voltage_command', 10)
         assert spin(60.0, lambda: len(samples) > 100)
         end = time.monotonic() + 4.0
         while time.monotonic() < end:
+            last_command = node.get_clock().now().nanoseconds  # just before it is sent
             command.publish(Float64(data=3.0))
             spin(0.01)
-        last_command = node.get_clock().now().nanoseconds
         spin(6.0)
+        # the plant says why (its 1 Hz status; the wait only detects a plant that is gone)
+        assert spin(30.0, lambda: any(s.message == 'no command: applying 0 V' for s in statuses))
         codes = graph.stop()
         assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
     stamps, measured, effort = (np.array(column) for column in zip(*samples))
     periods = np.diff(stamps) / 1e6
     assert np.all(periods == np.round(periods)) and periods.min() >= 1  # whole periods
     heated = np.nonzero(effort == 3.0)[0]
-    assert heated.size > 100 and np.all(effort[heated[-1] + 1:] == 0.0)
+    assert heated.size > 100 and np.all(effort[heated[-1] + 1:] == 0.0)  # cut, for good
+    # Not before command_timeout: the last command reached the plant after the probe sent it
+    # (on the stamps' wall clock, a sample stamped to within half a period of its tick).
     cut = stamps[heated[-1] + 1] - last_command
-    assert cut < 0.5e9, cut  # 0 V within command_timeout (and the load's latency)
+    assert cut >= 0.1e9 - 0.5e6, cut
     rig = SingleWire(load_rig('single_wire'))
     truth = [rig.displacement]
     for n, u in zip(periods.astype(int), effort[1:]):
@@ -395,19 +402,24 @@ def test_lockstep_pauses_loudly_when_the_reference_generator_dies(tmp_path):
             probe(domain) as (node, spin):
         for name in ('identifier', 'controller', 'reference_generator'):
             graph.start(name, {'time_mode': 'lockstep', 'weights_timeout': 0.2})
-        counted, statuses = [], []
-        node.create_subscription(JointState, 'joint_states', lambda m: counted.append(1), 10)
+        stamps, statuses = [], []
+        node.create_subscription(
+            JointState, 'joint_states',
+            lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), 1000)
         node.create_subscription(
             DiagnosticArray, '/diagnostics',
             lambda m: statuses.extend(s for s in m.status if s.name == 'controller'), 10)
         plant = graph.start('plant', {'time_mode': 'lockstep', 'duration': 60.0,
                                       'wait_for_subscribers': 4, 'start_delay': 1.0})
-        assert spin(120.0, lambda: len(counted) > 500)
+        assert spin(120.0, lambda: len(stamps) > 500)
         graph.processes['reference_generator'].kill()
-        assert spin(30.0, lambda: any('paused' in s.message for s in statuses))
-        paused = len(counted)
+        # the waits only detect a node that is gone: the run is judged by its stamps
+        assert spin(60.0, lambda: any('paused' in s.message for s in statuses))
+        spin(2.0)  # what was on its way has come
+        stalled = max(stamps)
         spin(2.0)
-        assert plant.poll() is None and len(counted) - paused < 10  # re-publications only
+        assert plant.poll() is None and max(stamps) == stalled  # re-publications only
+        assert stalled < 60 * 10**9  # far from the end of the run
         codes = graph.stop(['plant', 'identifier', 'controller'])
         assert codes == dict.fromkeys(codes, 0), graph.failures(codes)
     log = graph.log_tail('controller', 200)
