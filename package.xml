@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>sma_laguerre_control</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Laguerre-based adaptive predictive control (DF-RLS identification, predictive law) of
     Shape Memory Alloy wire actuators, with simulated rigs, ROS 2 nodes and rosbag analysis.

@@ -19,4 +19,4 @@ The core (this package without ``nodes``) is ROS-free and needs only numpy:
 ``nodes`` holds the rclpy nodes; importing the core never imports rclpy.
 """
 
-__version__ = '0.1.0'
+__version__ = '0.2.0'

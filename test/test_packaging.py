@@ -72,3 +72,18 @@ def test_ros2_run_scripts_call_the_same_functions():
         assert f'from {module} import {function}\n' in text, name
         assert f'sys.exit({function}())' in text, name
         assert script.stat().st_mode & 0o111, f'{name} is not executable'
+
+
+def test_the_versions_agree_and_the_changelog_has_this_one():
+    """package.xml, setup.py, the package and the top section of CHANGELOG.rst (ROS format)."""
+    import re
+    import sma_laguerre_control
+    version = ElementTree.parse(ROOT / 'package.xml').getroot().findtext('version')
+    assert f"version='{version}'" in (ROOT / 'setup.py').read_text()
+    assert sma_laguerre_control.__version__ == version
+    changelog = (ROOT / 'CHANGELOG.rst').read_text().splitlines()
+    assert changelog[1] == 'Changelog for package sma_laguerre_control'
+    sections = [line for line in changelog if re.fullmatch(r'(\d+\.\d+\.\d+ \(\d{4}-\d\d-\d\d\)'
+                                                           r'|Forthcoming)', line)]
+    released = [line for line in sections if line != 'Forthcoming']
+    assert released and released[0].startswith(f'{version} ('), released
