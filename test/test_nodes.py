@@ -313,9 +313,11 @@ def test_realtime_physics_follows_the_wall_clock_under_load(tmp_path):
     periods = np.diff(stamps) / 1e6
     assert np.all(periods == np.round(periods)) and periods.min() >= 1  # whole periods
     heated = np.nonzero(effort == 3.0)[0]
-    assert heated.size > 100 and np.all(effort[heated[-1] + 1:] == 0.0)  # cut, for good
+    assert heated.size > 100 and heated[-1] + 1 < effort.size, 'the plant never cut the wire'
+    assert np.all(effort[heated[-1] + 1:] == 0.0)  # cut, for good
     # Not before command_timeout: the last command reached the plant after the probe sent it
-    # (on the stamps' wall clock, a sample stamped to within half a period of its tick).
+    # (on the stamps' wall clock, a sample stamped to within half a period of its tick). How
+    # soon after it is the plant's own clock (test_plant_commands.py), not the load's.
     cut = stamps[heated[-1] + 1] - last_command
     assert cut >= 0.1e9 - 0.5e6, cut
     rig = SingleWire(load_rig('single_wire'))

@@ -167,6 +167,8 @@ class Graph:
         Each node's overrides go into a parameter file of their own for it by name, as with
         ``start``; the process is ``self.processes[label]``.
         """
+        if 'recorder' in nodes:
+            self.recorders.add(label)
         command = [executable('composed'), *nodes, '--ros-args']
         for path in self.params_files:
             command += ['--params-file', path]
@@ -189,7 +191,8 @@ class Graph:
         all of it from its middleware before it closes the bag, so that a bag ends with what
         the graph published, however loaded the machine. One that hangs gets SIGUSR1 first:
         the nodes then write every thread's Python stack to their log (faulthandler), so that
-        the hang can be told from the log.
+        the hang can be told from the log. (``ros2 launch`` stops every node at once: there the
+        recorder's drain alone takes what reached it.)
         """
         chosen = list(labels or self.processes)
         first = [label for label in chosen if label not in self.recorders]

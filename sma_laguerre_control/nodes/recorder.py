@@ -242,6 +242,9 @@ class RecorderNode(ParameterizedNode):
         self.counts: dict[str, int] = {}
         self._unknown: set[str] = set()
         self._closed = False
+        self._draining = False
+        self.drained = 0
+        """Messages written at the stop by ``drain``, after the executor (their stamps late)."""
         measurement = self.resolve_topic_name(MEASUREMENT)
         self._measurement = measurement if measurement in self._wanted else None
         self._measurements = 0
@@ -329,7 +332,7 @@ class RecorderNode(ParameterizedNode):
                 self._progress.stamp.sec, self._progress.stamp.nanosec = stamp
                 self._progressing = True
                 self._measurements += 1
-                if self._measurements % PROGRESS_EVERY == 0:
+                if self._measurements % PROGRESS_EVERY == 0 and not self._draining:
                     self._progress_publisher.publish(self._progress)
 
     def _on_clock(self, data: bytes) -> None:
@@ -367,14 +370,19 @@ class RecorderNode(ParameterizedNode):
 
     def drain(self) -> int:
         """
-        Write what the subscriptions' middleware holds and no callback has taken; return it.
+        Write what the subscriptions' middleware holds and no callback has taken; return how many.
 
         At the stop, messages that reached this recorder but waited for the executor would be
         lost with it: a lockstep run's last answers, or a backlog of a recorder behind. The
         /clock of the stamps first. At most ``HISTORY_DEPTH`` messages per subscription (what
-        its history can hold), so that publishers still running cannot keep it here.
+        its history can hold), so that publishers still running cannot keep it here. Their
+        stamps are those of the drain (the latest /clock, or the system clock): right for the
+        last answers of a lockstep run, which ends only once this recorder has written its
+        last sample; late for a backlog of a realtime recorder behind (``drained`` counts
+        them). No progress is published meanwhile.
         """
-        written = 0
+        before = sum(self.counts.values())
+        self._draining = True
         for subscription in [*self._clock_subscriptions, *self._raw_subscriptions]:
             for _ in range(HISTORY_DEPTH):
                 try:
@@ -385,19 +393,26 @@ class RecorderNode(ParameterizedNode):
                 if taken is None:
                     break
                 subscription.callback(taken[0])
-                written += 1
+        written = sum(self.counts.values()) - before
+        self.drained += written
         return written
 
     def close(self) -> None:
         """Take what is left (``drain``), close the bag (metadata, mcap summary); idempotent."""
-        if not self._closed:
+        if self._closed:
+            return
+        try:
             self.drain()
+        except Exception as error:  # noqa: B902 (a full disk, a context gone: close anyway)
+            print(f'[recorder] could not take what was left: {error}', flush=True)
+        finally:
             self._closed = True
             self._syncer.stop()  # no fsync of a descriptor that close() frees
             self._writer.close()
             total = sum(self.counts.values())
             # print, not the logger: after SIGINT the context (and /rosout) is already down
-            print(f'[recorder] closed {self.path}: {total} messages', flush=True)
+            print(f'[recorder] closed {self.path}: {total} messages ({self.drained} taken at '
+                  'the stop)', flush=True)
 
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""

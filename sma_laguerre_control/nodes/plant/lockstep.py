@@ -85,15 +85,10 @@ class Lockstep:
         state = self.state
         if not self._wait_recorder:
             return True
-        window = 0 if self.at_end() else self.window
+        window = 0 if state.at_end() else self.window
         if state.samples < window:
             return True
         return self.recorded_ns >= sample_stamp_ns(state.samples - window, state.dt)
-
-    def at_end(self) -> bool:
-        """Return whether the current sample is the last of the run (its duration)."""
-        state = self.state
-        return bool(state.duration) and state.samples * state.dt >= state.duration
 
     def ready(self) -> bool:
         """Return whether the sample is answered and the recorder near: it may go on."""
@@ -102,17 +97,23 @@ class Lockstep:
     def say_waiting(self, said: bool) -> bool:
         """Say why a sample is not answered in time (once), re-publish it; return True."""
         state = self.state
-        counts = state.counts
-        t = state.samples * state.dt
-        log = state.node.get_logger()
         if not state.commands.answered:
-            counts.lockstep_timeouts += 1
+            state.counts.lockstep_timeouts += 1
             state.output.republish()
             if not said:
-                log.warning(f'lockstep: no command yet for the sample at t = {t:.3f} s; waiting '
-                            '(the sample is re-published)', throttle_duration_sec=1.0)
+                t = state.samples * state.dt
+                state.node.get_logger().warning(
+                    f'lockstep: no command yet for the sample at t = {t:.3f} s; waiting (the '
+                    'sample is re-published)', throttle_duration_sec=1.0)
             return True
-        counts.recorder_waits += 1
+        return self.say_recorder(said)
+
+    def say_recorder(self, said: bool) -> bool:
+        """Say that the plant waits for the recorder (once), or stop if it left; return True."""
+        state = self.state
+        t = state.samples * state.dt
+        log = state.node.get_logger()
+        state.counts.recorder_waits += 1
         if state.node.count_publishers(RECORDER_PROGRESS) == 0:
             self._wait_recorder = False
             log.error(f'lockstep: the recorder has left the graph at t = {t:.3f} s; no longer '
@@ -154,7 +155,7 @@ class Lockstep:
     def answer(self) -> None:
         """Take the next step if the sample is answered and the recorder is near."""
         if self.ready():
-            if self.at_end():
+            if self.state.at_end():
                 if not self._finished.done():
                     self._finished.set_result(True)
                 return

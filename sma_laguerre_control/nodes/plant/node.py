@@ -19,8 +19,10 @@ right. Disarmed, every wire gets 0 V: the state at start unless ``armed_at_start
 holds. A wire whose temperature, estimated from the electrical power measured into it,
 reaches ``temperature_limit`` gets 0 V until it has cooled below ``temperature_limit -
 temperature_hysteresis``; one that took ``energy_limit`` in the last ``energy_window`` seconds
-gets 0 V until half of it; no wire gets more than ``voltage_limit``. docs/nodes.md, "plant",
-and docs/safety.md say more.
+gets 0 V until half of it; no wire gets more than ``voltage_limit``.
+
+docs/nodes.md (time modes, topics, diagnostics), docs/hardware.md (the serial backend) and
+docs/safety.md (the safety layer, the faults) say more; the modules of this package too.
 """
 
 from __future__ import annotations

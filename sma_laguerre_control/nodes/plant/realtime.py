@@ -95,5 +95,5 @@ class Realtime:
         for _ in range(due - 1):
             self._step()
         self._advance()
-        if state.duration and state.samples * state.dt >= state.duration:
+        if state.at_end():
             self._done = True

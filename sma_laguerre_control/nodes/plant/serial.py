@@ -135,9 +135,14 @@ class Serial:
                             pending = True  # the newest is answered below
                             sent = monotonic()
                             said = False
-                if self._done:
-                    break
                 now = monotonic()
+                if self._done:  # lockstep: only once the recorder has the last sample
+                    if lockstep is None or lockstep.recorder_ready():
+                        break
+                    if now - sent > node.values['lockstep_timeout']:
+                        said = lockstep.say_recorder(said)
+                        sent = monotonic()
+                    continue
                 if not reader.connected:
                     commands.received_at = now  # no sample to answer: no command is due
                 elif lockstep is None and commands.overdue(now, state.command_timeout):
@@ -162,12 +167,13 @@ class Serial:
         state, device = self.state, self.device
         if device.events:
             say(state.node.get_logger(), device.events, warn=False)
-        state.log_safety_events()
+        if state.safety.event_count != state.logged_events:
+            state.log_safety_events()
         state.samples = device.k
         state.applied = state.wiring.signed(device.applied)
         state.output.publish(device.stamp_ns, device.position, 0.0, state.applied,
                              device.voltage[0], device.current[0])
-        if state.duration and device.k * state.dt >= state.duration:
+        if state.at_end():
             self._done = True
 
     def status(self, level: Any, message: str) -> tuple[Any, str]:

@@ -52,9 +52,10 @@ class Simulation:
 
     def run(self, executor: Any) -> None:
         """Run in the node's time mode until its duration or a stop."""
-        if self.realtime is not None:
+        if self.lockstep is None:
+            assert self.realtime is not None  # one of the two modes, made in __init__
             self.realtime.run(executor)
-        elif self.lockstep is not None and self.lockstep.wait_for_start(executor):
+        elif self.lockstep.wait_for_start(executor):
             self.lockstep.run(executor, self.first, self.advance)
 
     def step(self) -> float:
@@ -67,7 +68,8 @@ class Simulation:
         wires = self.wires
         for i in range(len(wires)):
             self.currents[i] = wires[i].current
-        state.log_safety_events()
+        if state.safety.event_count != state.logged_events:
+            state.log_safety_events()
         state.applied = state.wiring.signed(safe)
         state.samples += 1
         return x

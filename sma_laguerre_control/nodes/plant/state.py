@@ -2,8 +2,8 @@
 What the plant node's parts share: the run's state and counters, and the backend interface.
 
 The node (``node``) makes one ``PlantState`` and hands it to its time mode and its backend;
-they read and advance it, and none of them holds the node's class, so that the parts depend
-on this module and not on each other.
+they read and advance it, and none of them imports the node's module: the data go one way,
+from the node to its parts.
 """
 
 from __future__ import annotations
@@ -82,15 +82,22 @@ class PlantState:
         self.counts = Counts()
         self.on_answer: Callable[[], None] | None = None
         """Set while a lockstep simulation runs: called when a command or the progress comes."""
-        self._events_logged = 0
+        self.logged_events = 0
+        """The safety layer's ``event_count`` when its events were last logged."""
+
+    def at_end(self) -> bool:
+        """Return whether the current sample is the last of the run (its ``duration``)."""
+        return bool(self.duration) and self.samples * self.dt >= self.duration
 
     def log_safety_events(self) -> None:
-        """Log each trip, and each end of one, once (not per sample); cheap when there is none."""
+        """
+        Log each trip, and each end of one, once (not per sample).
+
+        The callers call it only when ``safety.event_count`` differs from ``logged_events``.
+        """
         safety = self.safety
-        if safety.event_count == self._events_logged:
-            return
-        new = min(safety.event_count - self._events_logged, len(safety.events))
-        self._events_logged = safety.event_count
+        new = min(safety.event_count - self.logged_events, len(safety.events))
+        self.logged_events = safety.event_count
         log = self.node.get_logger()
         for event in list(safety.events)[len(safety.events) - new:]:
             if event.tripped:
