@@ -2,8 +2,10 @@
 What the benchmarks share: the ``--json FILE`` option and the file it writes.
 
 Each script writes one dict: ``benchmark`` (its name), ``argv``, ``started`` and ``finished``
-(local time, ISO 8601) and ``results``, the figures it prints, with their units in the key
-names (None where a figure is NaN). ``bench/page.py`` turns those files into docs/benchmarks.md.
+(local time, ISO 8601), ``commit`` (the checkout's, with ``dirty`` if a tracked file other
+than docs/benchmarks.md is modified) and ``results``, the figures it prints, with their units
+in the key names (None where a figure is NaN). ``bench/page.py`` turns those files into
+docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -11,10 +13,15 @@ from __future__ import annotations
 import argparse
 from datetime import datetime
 import json
-import math
 from pathlib import Path
+import subprocess
 import sys
 from typing import Any
+
+from sma_laguerre_control.analysis import json_safe
+
+ROOT = Path(__file__).resolve().parents[1]
+PAGE = ROOT / 'docs' / 'benchmarks.md'
 
 
 def now() -> datetime:
@@ -34,17 +41,29 @@ def write_json(path: Path | None, benchmark: str, started: datetime,
     if path is None:
         return
     record = {'benchmark': benchmark, 'argv': sys.argv[1:], 'started': started.isoformat(),
-              'finished': now().isoformat(), 'results': finite(results)}
+              'finished': now().isoformat(), 'commit': git('rev-parse', 'HEAD').strip(),
+              'dirty': tracked_changes(git('status', '--porcelain'), PAGE),
+              'results': json_safe(results)}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2, allow_nan=False) + '\n')
 
 
-def finite(value: Any) -> Any:
-    """Return a value with every NaN or infinity in it replaced by None (JSON has neither)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {key: finite(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [finite(item) for item in value]
-    return value
+def git(*args: str) -> str:
+    """Return what a git command prints in the checkout (empty if git fails)."""
+    completed = subprocess.run(['git', '-C', str(ROOT), *args], capture_output=True, text=True)
+    return completed.stdout if completed.returncode == 0 else ''
+
+
+def tracked_changes(porcelain: str, page: Path) -> bool:
+    """Return whether `git status --porcelain` lists a tracked file modified, the page aside."""
+    try:
+        page_name = page.resolve().relative_to(ROOT).as_posix()
+    except ValueError:
+        page_name = ''
+    for line in porcelain.splitlines():
+        if not line or line.startswith(('??', '!!')):
+            continue
+        names = line[3:].split(' -> ')
+        if any(name.strip('"') != page_name for name in names):
+            return True
+    return False

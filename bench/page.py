@@ -6,14 +6,16 @@ Write docs/benchmarks.md from the benchmarks' JSON results (a developer tool, no
 ``make bench`` runs every benchmark with ``--json`` into runs/bench/ and then this script. The
 arguments are result files (bench/common.py) or folders of them (their ``*.json``). Every
 result that ``make bench`` produces must be among them; otherwise nothing is written and the
-error names what is missing. The page's header describes the machine, the checkout and the
-interpreter that run this script (``make bench`` runs it with the benchmarks' own).
+error names what is missing. The page's header gives the commit the results were measured
+at (results of several commits are refused), and the machine and interpreter that run this
+script (``make bench`` runs it with the benchmarks' own).
 """
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Iterable
+import dataclasses
 from dataclasses import dataclass
 from datetime import datetime
 import importlib.metadata
@@ -21,10 +23,9 @@ import json
 import os
 from pathlib import Path
 import platform
-import subprocess
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
+from common import git, ROOT, tracked_changes
 
 SINGLE = ('core', 'plant', 'blas', 'lockstep')
 """The benchmarks that ``make bench`` runs once each."""
@@ -131,6 +132,13 @@ def collect(records: dict[Path, Record]) -> Results:
     missing += [realtime_label(key) for key in REALTIME_RUNS if key not in keys]
     problems += [f'{realtime_label(key)} twice' for key in dict.fromkeys(keys)
                  if keys.count(key) > 1]
+    bad = [str(p) for p in by_name.get('probe', [])
+           if not (records[p].get('results', {}).get('us_per_call') or 0) > 0]
+    problems += [f'a probe without its time: {", ".join(bad)}'] if bad else []
+    commits = sorted({r['commit'] + (' (with uncommitted changes)' if r.get('dirty') else '')
+                      for r in records.values() if r.get('commit')})
+    if len(commits) > 1:
+        problems.append(f'results of several commits: {", ".join(commits)}')
     if missing:
         problems.insert(0, 'missing benchmark results: ' + ', '.join(missing))
     if problems:
@@ -145,7 +153,13 @@ def load(paths: Iterable[Path]) -> Results:
     files = result_files(paths)
     if not files:
         raise ResultsError('no result files (*.json) in ' + ', '.join(map(str, paths)))
-    return collect({path: json.loads(path.read_text()) for path in files})
+    records = {}
+    for path in files:
+        try:
+            records[path] = json.loads(path.read_text())
+        except (OSError, ValueError) as error:
+            raise ResultsError(f'{path}: not a result file ({error})') from None
+    return collect(records)
 
 
 # --- the host ---------------------------------------------------------------------------------
@@ -171,27 +185,6 @@ def operating_system(os_release: Path = Path('/etc/os-release')) -> str:
     except OSError:
         pass
     return platform.system()
-
-
-def git(*args: str) -> str:
-    """Return what a git command prints in the checkout (empty if git fails)."""
-    completed = subprocess.run(['git', '-C', str(ROOT), *args], capture_output=True, text=True)
-    return completed.stdout if completed.returncode == 0 else ''
-
-
-def tracked_changes(porcelain: str, page: Path) -> bool:
-    """Return whether `git status --porcelain` lists a tracked file modified, the page aside."""
-    try:
-        page_name = page.resolve().relative_to(ROOT).as_posix()
-    except ValueError:
-        page_name = ''
-    for line in porcelain.splitlines():
-        if not line or line.startswith(('??', '!!')):
-            continue
-        names = line[3:].split(' -> ')
-        if any(name.strip('"') != page_name for name in names):
-            return True
-    return False
 
 
 def version(*distributions: str) -> str:
@@ -390,7 +383,10 @@ def lockstep_section(record: Record) -> list[str]:
     r = record['results']
     cells: dict[str, dict[str, str]] = {}
     for run in r['graphs']:
-        cells.setdefault(graph_label(run), {})[run['processes']] = (
+        row = cells.setdefault(graph_label(run), {})
+        if run['processes'] in row:
+            raise ResultsError(f'lockstep: {graph_label(run)}, {run["processes"]} twice')
+        row[run['processes']] = (
             f'{fmt(run["ms_per_sample"], 3)} ({fmt(run["times_real_time"], 1)} x real time)')
     lines = [
         '## Lockstep (`bench/bench_lockstep.py`)', '',
@@ -438,8 +434,17 @@ def main(argv: list[str] | None = None) -> None:
         results = load(args.results)
     except ResultsError as error:
         raise SystemExit(f'bench/page.py: {error}') from None
+    host = this_host(args.out)
+    measured = [r for r in results.everything if r.get('commit')]
+    if measured:  # the commit the results were measured at, not this checkout's now
+        host = dataclasses.replace(host, commit=measured[0]['commit'],
+                                   dirty=bool(measured[0].get('dirty')))
+    try:
+        text = render(results, host)
+    except ResultsError as error:
+        raise SystemExit(f'bench/page.py: {error}') from None
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(render(results, this_host(args.out)))
+    args.out.write_text(text)
     print(f'wrote {args.out}')
 
 

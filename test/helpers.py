@@ -24,10 +24,17 @@ def console_script(name):
     return 'sma-' + name.replace('_', '-')
 
 
-def tool(name):
-    """Load a developer tool of tools/ (not installed) by its name; return it as a module."""
-    spec = importlib.util.spec_from_file_location(f'tools_{name}', ROOT / 'tools' / f'{name}.py')
+def tool(name, folder=ROOT / 'tools'):
+    """
+    Load a developer script (tools/, bench/: not installed) by its name; return it as a module.
+
+    Its folder goes on sys.path, as when the script runs, for the modules beside it.
+    """
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
+    spec = importlib.util.spec_from_file_location(f'{folder.name}_{name}', folder / f'{name}.py')
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # for its dataclasses
     spec.loader.exec_module(module)
     return module
 

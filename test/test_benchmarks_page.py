@@ -1,26 +1,16 @@
 """bench/page.py writes docs/benchmarks.md from the benchmarks' JSON results (fake ones here)."""
 
-import importlib.util
 import json
 from pathlib import Path
 import re
-import sys
 
+from helpers import tool
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load_page():
-    """Import bench/page.py (bench/ is no package: it is not installed)."""
-    spec = importlib.util.spec_from_file_location('bench_page', ROOT / 'bench' / 'page.py')
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # for its dataclasses
-    spec.loader.exec_module(module)
-    return module
-
-
-page = _load_page()
+page = tool('page', ROOT / 'bench')
 
 HOST = page.Host(cpu='Test CPU 9000', cores=7, kernel='6.1.0-test', system='Testian 12',
                  commit='0123456789abcdef0123456789abcdef01234567', dirty=False,
@@ -201,3 +191,32 @@ def test_a_result_given_twice_is_an_error(tmp_path):
     records['core_again.json'] = records['core.json']
     with pytest.raises(page.ResultsError, match='core twice'):
         page.load([write(tmp_path / 'runs', records)])
+
+
+@pytest.mark.parametrize('spoil, reason', [
+    (lambda r: r['core.json'].update(commit='a' * 40) or r['plant.json'].update(commit='b' * 40),
+     'results of several commits'),
+    (lambda r: r['probe_end.json']['results'].update(us_per_call=None),
+     'a probe without its time'),
+])
+def test_results_of_another_run_or_without_a_probe_are_refused(tmp_path, spoil, reason):
+    records = fake_results()
+    spoil(records)
+    with pytest.raises(page.ResultsError, match=reason):
+        page.load([write(tmp_path / 'runs', records)])
+
+
+def test_a_file_that_is_no_result_is_refused_with_its_name(tmp_path):
+    folder = write(tmp_path / 'runs', fake_results())
+    (folder / 'core.json').write_text('{"benchmark": "core", ')  # cut short
+    with pytest.raises(page.ResultsError, match='core.json: not a result file'):
+        page.load([folder])
+
+
+def test_the_page_names_the_commit_the_results_were_measured_at(tmp_path):
+    records = fake_results()
+    for record in records.values():
+        record.update(commit='c' * 40, dirty=True)
+    out = tmp_path / 'benchmarks.md'
+    page.main(['--out', str(out), str(write(tmp_path / 'runs', records))])
+    assert f'Commit: {"c" * 40} with uncommitted changes.' in out.read_text()
