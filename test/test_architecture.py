@@ -33,9 +33,10 @@ def module_name(path: Path, root: Path = PACKAGE) -> str:
 
 
 DYNAMIC = {
-    'sma_laguerre_control.nodes.recorder': 'message classes of ROS packages, by type name',
+    ('sma_laguerre_control.nodes.recorder', "f'{package}.{kind}'"):
+        'message classes of ROS packages, by type name',
 }
-"""Modules whose ``import_module`` names no module of this package, and what it imports."""
+"""The ``import_module`` calls that name no module of this package: (module, argument)."""
 
 
 def _dynamic(node, package, modules):
@@ -50,8 +51,11 @@ def _dynamic(node, package, modules):
     if isinstance(argument, ast.Constant) and isinstance(argument.value, str):
         name = argument.value
         if name.startswith('.'):
-            name = package + name
-        return {name} & set(modules)
+            anchor = [k.value for k in node.keywords if k.arg == 'package']
+            if not anchor or not isinstance(anchor[0], ast.Constant):
+                return None  # relative to what, the check cannot tell
+            name = anchor[0].value + name
+        return {name} & set(modules) or None
     if isinstance(argument, ast.JoinedStr) and argument.values:
         head = argument.values[0]
         if (isinstance(head, ast.FormattedValue) and isinstance(head.value, ast.Name)
@@ -91,14 +95,16 @@ def imports(package_root=None):
                     target = '.'.join(base + ([node.module] if node.module else []))
                 else:
                     target = node.module or ''
-                named = {f'{target}.{alias.name}' for alias in node.names} & set(modules)
-                found |= named or ({target} & set(modules))
+                named = {f'{target}.{alias.name}' for alias in node.names}
+                found |= named & set(modules)
+                if named - set(modules):  # names of the module target itself
+                    found |= {target} & set(modules)
             elif isinstance(node, ast.Import):
                 found |= {alias.name for alias in node.names} & set(modules)
             elif isinstance(node, ast.Call) and _is_import_module(node):
                 targets = _dynamic(node, package, modules)
                 if targets is None:
-                    if name not in DYNAMIC:
+                    if (name, ast.unparse(node.args[0]) if node.args else '') not in DYNAMIC:
                         unknown.append(f'{name}:{node.lineno}')
                     continue
                 found |= targets

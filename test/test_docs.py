@@ -67,11 +67,19 @@ def test_the_check_of_the_generated_files_can_fail(tmp_path, monkeypatch):
     assert docgen.stale() == [page]
 
 
-def test_docgen_check_exits_1_on_a_stale_file_and_0_when_current():
+def test_docgen_check_exits_1_on_a_stale_file_and_0_when_current(tmp_path, monkeypatch):
     pytest.importorskip('rclpy')
     done = subprocess.run([sys.executable, str(ROOT / 'tools' / 'docgen.py'), '--check'],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+    docgen = tool('docgen')
+    stale = tmp_path / 'parameters.md'
+    stale.write_text('# Parameters\n')
+    monkeypatch.setattr(docgen, 'PARAMETERS', stale)
+    monkeypatch.setattr(docgen, 'ROOT', tmp_path)
+    monkeypatch.setattr(docgen, 'CONFIG', tmp_path)
+    assert docgen.main(['--check']) == 1 and stale.read_text() == '# Parameters\n'
+    assert docgen.main([]) == 0 and docgen.main(['--check']) == 0  # written, then current
 
 
 DATED = [

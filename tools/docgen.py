@@ -86,55 +86,49 @@ nodes are under `/**:`, so they are set once for all; the comments of these file
 generated from the same declarations.
 """
 
-SECTIONS = (
-    ('Every node on the sample stream', 'plant, identifier, controller and reference_generator '
-     'declare these; set them once, under `/**`.'),
-    ('The controller settings', '`identifier` and `controller` both declare these (set them '
-     'once, under `/**`: both nodes build the same model from them). `control_profile` chooses '
-     'the defaults of the others ([controller.md](controller.md), "Profiles"); any of them can '
-     'still be set on its own. A ROS parameter cannot be None, so "not set" is written 0.0 '
-     '(or [0.0]).'),
-    ('The sample guard', 'Shared by `identifier` and `controller` (set once, under `/**`: '
-     "both must judge every sample alike; config/antagonistic.yaml sets rig B's range); see "
-     '[safety.md](safety.md), "Faults and what happens".'),
-    ('identifier', 'Besides the controller settings and the sample guard.'),
-    ('controller', 'Besides the controller settings and the sample guard.'),
-    ('plant', 'Besides `sample_rate` and `time_mode`. Two more are declared once the rig file '
-     "is read, with its values as defaults (rig A's shown), and may change while the plant "
-     'runs (the disturbance inputs):'),
-    ('antagonistic_split', ''),
-    ('reference_generator', 'Besides `time_mode`.'),
-    ('recorder', ''),
-)
-"""Each section of the page: its heading and the sentence before its table."""
+
+def sections() -> list[tuple[str, str, str]]:
+    """Return the page's sections: (heading, the sentence before the table, the table)."""
+    params = node_params()
+    shared = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD
+    plant = (parameter_table(environment(load_rig('single_wire'))) + '\n\nThe others:\n\n'
+             + parameter_table(_own(params['plant'], shared)))
+    return [
+        ('Every node on the sample stream', 'plant, identifier, controller and '
+         'reference_generator declare these; set them once, under `/**`.',
+         parameter_table(SHARED)),
+        ('The controller settings', '`identifier` and `controller` both declare these (set '
+         'them once, under `/**`: both nodes build the same model from them). '
+         '`control_profile` chooses the defaults of the others ([controller.md](controller.md), '
+         '"Profiles"); any of them can still be set on its own. A ROS parameter cannot be None, '
+         'so "not set" is written 0.0 (or [0.0]).',
+         parameter_table((CONTROL_PROFILE,) + MODEL, profiles=True)),
+        ('The sample guard', 'Shared by `identifier` and `controller` (set once, under `/**`: '
+         "both must judge every sample alike; config/antagonistic.yaml sets rig B's range); "
+         'see [safety.md](safety.md), "Faults and what happens".', parameter_table(GUARD)),
+        ('identifier', 'Besides the controller settings and the sample guard.',
+         parameter_table(IDENTIFIER, profiles=True)),
+        ('controller', 'Besides the controller settings and the sample guard.',
+         parameter_table(_own(params['controller'], shared + IDENTIFIER))),
+        ('plant', 'Besides `sample_rate` and `time_mode`. Two more are declared once the rig '
+         "file is read, with its values as defaults (rig A's shown), and may change while the "
+         'plant runs (the disturbance inputs):',
+         plant),
+        ('antagonistic_split', '', parameter_table(params['antagonistic_split'])),
+        ('reference_generator', 'Besides `sample_rate` and `time_mode`.',
+         parameter_table(_own(params['reference_generator'], SHARED))),
+        ('recorder', '', parameter_table(params['recorder'])),
+    ]
 
 
 def render_parameters() -> str:
     """Return docs/parameters.md as the declarations give it."""
-    params = node_params()
-    shared = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD
-    tables = {
-        'Every node on the sample stream': parameter_table(SHARED),
-        'The controller settings': parameter_table((CONTROL_PROFILE,) + MODEL, profiles=True),
-        'The sample guard': parameter_table(GUARD),
-        'identifier': parameter_table(IDENTIFIER, profiles=True),
-        'controller': parameter_table(_own(params['controller'], shared + IDENTIFIER)),
-        'plant': parameter_table(_own(params['plant'], shared)),
-        'antagonistic_split': parameter_table(params['antagonistic_split']),
-        'reference_generator': parameter_table(_own(params['reference_generator'],
-                                                    [p for p in SHARED if p.name == 'time_mode'])),
-        'recorder': parameter_table(params['recorder']),
-    }
     parts = [INTRO]
-    for heading, sentence in SECTIONS:
+    for heading, sentence, table in sections():
         parts.append(f'## {heading}\n')
-        if heading == 'plant':
+        if sentence:
             parts.append(textwrap.fill(sentence, 99) + '\n')
-            parts.append(parameter_table(environment(load_rig('single_wire'))) + '\n')
-            parts.append('The others:\n')
-        elif sentence:
-            parts.append(textwrap.fill(sentence, 99) + '\n')
-        parts.append(tables[heading] + '\n')
+        parts.append(table + '\n')
     return '\n'.join(parts)
 
 
