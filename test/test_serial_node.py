@@ -53,7 +53,9 @@ def test_the_graph_tracks_the_variable_steps_through_the_serial_backend(tmp_path
     """
     Through the emulator on a pty, the criteria are within 10 % of the simulation backend's.
 
-    The simulation backend's graph equals the offline closed loop bit for bit (test_nodes.py),
+    The plant runs apart on its serial backend, the other nodes composed in one process (as a
+    small computer beside a board would run them: fewer processes to schedule). The
+    simulation backend's graph equals the offline closed loop bit for bit (test_nodes.py),
     so the offline loop stands for it here, over five sensor-noise seeds (its criteria move by
     up to 30 % with the seed). What differs on the serial path is what the shipped board adds:
     the 10-bit ADC (10 um per count), the 8-bit PWM, the duty limit, and the protocol.
@@ -62,11 +64,10 @@ def test_the_graph_tracks_the_variable_steps_through_the_serial_backend(tmp_path
     bag = tmp_path / 'bag'
     with Emulator('single_wire', 'lockstep') as emulator, \
             Graph(domain, Graph.config('single_wire'), log_dir=tmp_path / 'logs') as graph:
-        for name, params in (
-                ('recorder', {'output': str(bag), 'use_sim_time': True}),
-                ('identifier', {}), ('controller', {}),
-                ('reference_generator', {'levels': LEVELS, 'step_duration': STEP})):
-            graph.start(name, {'time_mode': 'lockstep', **params})
+        graph.start_composed({name: {'time_mode': 'lockstep', **params} for name, params in (
+            ('recorder', {'output': str(bag), 'use_sim_time': True}),
+            ('identifier', {}), ('controller', {}),
+            ('reference_generator', {'levels': LEVELS, 'step_duration': STEP}))})
         graph.start('plant', {'time_mode': 'lockstep', 'wait_for_subscribers': 4,
                               'start_delay': 0.5, 'duration': STEP * len(LEVELS),
                               **serial_params(emulator)})
