@@ -24,6 +24,32 @@ name                      type                            carries
                                                           resistance R (ohm), the sample's stamp
 ========================  ==============================  ===================================
 
+Several joints (a hand: the rig file's joints, the nodes' ``joints`` parameter) use the same
+topics with K entries, and three of their own:
+
+========================  ==============================  ===================================
+name                      type                            carries
+========================  ==============================  ===================================
+``joint_states``          sensor_msgs/msg/JointState      name: the K joints in order;
+                                                          position[k] y_k (m), velocity[k],
+                                                          effort[k] the signed input applied
+                                                          to joint k (V: right - left of a
+                                                          pair)
+``joint_commands``        std_msgs/msg/Float64MultiArray  the controller's K signed commands
+                                                          (V), in joint order (dim ``joints``)
+``wire_voltages``         std_msgs/msg/Float64MultiArray  the split's W wire voltages (V), in
+                                                          wire order (dim ``wires``): each
+                                                          joint's wires in joint order, a pair
+                                                          left then right
+``laguerre_weights``      std_msgs/msg/Float64MultiArray  [t, C_0 .. C_(K-1)], each C_k of N
+                                                          weights (dims ``joints``, then
+                                                          ``laguerre_weight``)
+``joint_references``      sensor_msgs/msg/JointState      set points by joint name (m), from
+                                                          any tool; unnamed joints keep theirs
+``reference_stamped``     sensor_msgs/msg/JointState      lockstep: name the K joints,
+                                                          position[k] joint k's set point
+========================  ==============================  ===================================
+
 Stamps are builtin_interfaces/Time; the model ticks count integer nanoseconds
 (``stamp_nanoseconds``), criteria and logs use float seconds (``stamp_seconds``).
 """
@@ -44,6 +70,9 @@ REFERENCE = 'reference'
 REFERENCE_STAMPED = 'reference_stamped'
 RECORDER_PROGRESS = 'recorder/progress'
 SELF_SENSING = 'self_sensing'
+JOINT_COMMANDS = 'joint_commands'
+WIRE_VOLTAGES = 'wire_voltages'
+JOINT_REFERENCES = 'joint_references'
 PROGRESS = '~/progress'
 """The recorder's own name for it (private: recorder/progress for a node named recorder)."""
 DIAGNOSTICS = '/diagnostics'
@@ -59,17 +88,29 @@ TYPES = {
     REFERENCE_STAMPED: 'sensor_msgs/msg/JointState',
     RECORDER_PROGRESS: 'std_msgs/msg/Header',
     SELF_SENSING: 'sensor_msgs/msg/JointState',
+    JOINT_COMMANDS: 'std_msgs/msg/Float64MultiArray',
+    WIRE_VOLTAGES: 'std_msgs/msg/Float64MultiArray',
+    JOINT_REFERENCES: 'sensor_msgs/msg/JointState',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 """The message type of each topic, as rosbag2 names it."""
 
 RECORDED = (REFERENCE, REFERENCE_STAMPED, MEASUREMENT, COMMAND, WEIGHTS, VOLTAGE_LEFT,
             VOLTAGE_RIGHT, SELF_SENSING, DIAGNOSTICS)
-"""What the recorder records by default."""
+"""What the recorder records by default (one joint)."""
 RECORDED_OPTIONAL = frozenset({REFERENCE_STAMPED, VOLTAGE_LEFT, VOLTAGE_RIGHT, SELF_SENSING})
 """Recorded topics a graph may lack (realtime runs, rig A) without the recorder warning."""
+RECORDED_JOINTS = (JOINT_REFERENCES, REFERENCE_STAMPED, MEASUREMENT, JOINT_COMMANDS, WEIGHTS,
+                   WIRE_VOLTAGES, DIAGNOSTICS)
+"""What the recorder records for several joints (its ``joints`` parameter set)."""
+RECORDED_JOINTS_OPTIONAL = frozenset({JOINT_REFERENCES, REFERENCE_STAMPED})
+"""Of those, what a graph may lack (references from a tool only now and then; realtime)."""
 
 WEIGHT_LABEL = 'laguerre_weight'
+JOINTS_LABEL = 'joints'
+"""The label of the joints' dimension in joint_commands and the weights of several joints."""
+WIRES_LABEL = 'wires'
+"""The label of the wires' dimension in wire_voltages."""
 WEIGHTS_OFFSET = 1
 """
 laguerre_weights: ``data = [t, c_0 .. c_(N-1)]``.
@@ -130,10 +171,10 @@ def joint_state_first(data: bytes) -> tuple[int, int, float, float] | None:
     what ``joint_state_layout`` does not read (the caller deserialises it instead). What this
     returns is what deserialising gives, to the bit (test_contract).
     """
-    layout = joint_state_layout(data)
-    if layout is None:
+    fields = joint_state_fields(data)
+    if fields is None:
         return None
-    at_position, _at_velocity, at_effort = layout
+    at_position, _at_velocity, at_effort = fields[0]
     sec, nanosec = _STAMP.unpack_from(data, 4)
     return (sec, nanosec,
             _DOUBLE.unpack_from(data, at_position)[0] if at_position >= 0 else math.nan,
@@ -144,12 +185,24 @@ def joint_state_layout(data: bytes) -> tuple[int, int, int] | None:
     """
     Return the byte offsets of position[0], velocity[0] and effort[0] in a CDR JointState.
 
-    -1 for an empty one. The layout (XCDR1, aligned from the end of the 4-byte encapsulation
-    header): the header's stamp (int32, uint32) and frame_id (uint32 length with the NUL, the
-    bytes), the names (uint32 count, then a uint32 length and the bytes of each, each aligned
-    to 4), then position, velocity and effort (a uint32 count aligned to 4, doubles aligned to
-    8). None for anything else (big endian, truncated, a count past the end). Read for each
-    raw sample (``joint_state_first``) and once for a template (``JointStateBytes``).
+    -1 for an empty one; None for what ``joint_state_fields`` does not read.
+    """
+    fields = joint_state_fields(data)
+    return None if fields is None else fields[0]
+
+
+def joint_state_fields(data: bytes) -> tuple[tuple[int, int, int],
+                                             tuple[int, int, int]] | None:
+    """
+    Return the byte offsets of position[0], velocity[0], effort[0] and their lengths.
+
+    Offsets -1 for an empty sequence. The layout (XCDR1, aligned from the end of the 4-byte
+    encapsulation header): the header's stamp (int32, uint32) and frame_id (uint32 length
+    with the NUL, the bytes), the names (uint32 count, then a uint32 length and the bytes of
+    each, each aligned to 4), then position, velocity and effort (a uint32 count aligned to 4,
+    doubles aligned to 8). None for anything else (big endian, truncated, a count past the
+    end). Read for each raw sample (``joint_state_first``, ``joint_state_arrays``) and once
+    for a template (``JointStateBytes``).
     """
     if len(data) < 16 or data[0] != 0 or data[1] != 1:
         return None
@@ -165,10 +218,12 @@ def joint_state_layout(data: bytes) -> tuple[int, int, int] | None:
             at = (at + 3) & ~3
             at += 4 + _UINT32.unpack_from(data, 4 + at)[0]
         offsets = [-1, -1, -1]
+        counts = [0, 0, 0]
         for field in range(3):  # position, velocity, effort
             at = (at + 3) & ~3
             count = _UINT32.unpack_from(data, 4 + at)[0]
             at += 4
+            counts[field] = count
             if count:
                 at = (at + 7) & ~7
                 offsets[field] = 4 + at
@@ -177,7 +232,31 @@ def joint_state_layout(data: bytes) -> tuple[int, int, int] | None:
         return None
     if at > size:
         return None
-    return offsets[0], offsets[1], offsets[2]
+    return (offsets[0], offsets[1], offsets[2]), (counts[0], counts[1], counts[2])
+
+
+def joint_state_arrays(data: bytes, positions: list[float],
+                       efforts: list[float]) -> tuple[int, int] | None:
+    """
+    Read the K positions and efforts of a little-endian CDR JointState into the lists given.
+
+    Return (sec, nanosec), or None if the message does not hold exactly ``len(positions)``
+    positions and as many efforts, or is not what ``joint_state_fields`` reads: the caller
+    deserialises it instead. The lists are filled in place (no allocation per sample); the
+    values are what deserialising gives, to the bit (test_contract).
+    """
+    fields = joint_state_fields(data)
+    if fields is None:
+        return None
+    (at_position, _, at_effort), (positions_count, _, efforts_count) = fields
+    count = len(positions)
+    if positions_count != count or efforts_count != count or len(efforts) != count:
+        return None
+    for k in range(count):
+        positions[k] = _DOUBLE.unpack_from(data, at_position + 8 * k)[0]
+        efforts[k] = _DOUBLE.unpack_from(data, at_effort + 8 * k)[0]
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec, nanosec
 
 
 def float64_data(data: bytes) -> float | None:
@@ -242,6 +321,25 @@ def stamp_seconds(stamp: Time) -> float:
 def weights_dimension(order: int) -> dict[str, Any]:
     """Return the fields of the one MultiArrayDimension of laguerre_weights with N weights."""
     return {'label': WEIGHT_LABEL, 'size': order, 'stride': order}
+
+
+def weights_dimensions(joints: int, order: int) -> list[dict[str, Any]]:
+    """
+    Return the MultiArrayDimensions of laguerre_weights for K joints of N weights each.
+
+    One joint: today's single dimension (``weights_dimension``). Several: ``joints`` (size K,
+    stride K N), then ``laguerre_weight`` (size N, stride N): the data after the time are
+    C_0 .. C_(K-1), row after row.
+    """
+    if joints == 1:
+        return [weights_dimension(order)]
+    return [{'label': JOINTS_LABEL, 'size': joints, 'stride': joints * order},
+            {'label': WEIGHT_LABEL, 'size': order, 'stride': order}]
+
+
+def array_dimension(label: str, size: int) -> dict[str, Any]:
+    """Return the one MultiArrayDimension of joint_commands (joints) or wire_voltages (wires)."""
+    return {'label': label, 'size': size, 'stride': size}
 
 
 def weights_data(order: int) -> list[float]:

@@ -8,7 +8,7 @@ import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from sma_laguerre_control.contract import (
-    float64_data, float64_multiarray, header_stamp, joint_state_first)
+    float64_data, float64_multiarray, header_stamp, joint_state_arrays, joint_state_first)
 from sma_laguerre_control.nodes.measurement import (
     ClockBytes, JointStateBytes, read_reference, read_sample, read_weights)
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, MultiArrayLayout
@@ -43,6 +43,27 @@ def test_the_raw_reader_gives_what_deserialising_gives_to_the_bit():
             else:
                 assert math.isnan(value)
         assert read_sample(data) == got or math.isnan(position) or math.isnan(effort)
+
+
+def test_the_joints_reader_gives_what_deserialising_gives_or_none():
+    """joint_state_arrays: K positions and efforts in place, to the bit; None if not K of each."""
+    rng = random.Random(13)
+    read = 0
+    for _ in range(2000):
+        message = random_joint_state(rng)
+        data = serialize_message(message)
+        back = deserialize_message(data, JointState)
+        k = rng.randrange(1, 4)
+        positions, efforts = [math.nan] * k, [math.nan] * k
+        got = joint_state_arrays(data, positions, efforts)
+        if len(back.position) == k and len(back.effort) == k:
+            read += 1
+            assert got == (back.header.stamp.sec, back.header.stamp.nanosec)
+            assert positions == list(back.position) and efforts == list(back.effort)
+        else:
+            assert got is None and all(math.isnan(v) for v in positions + efforts)
+    assert read > 50  # both branches seen
+    assert joint_state_arrays(b'\x00\x00\x00\x00garbage', [0.0], [0.0]) is None
 
 
 def test_what_the_raw_reader_does_not_take_is_none_and_read_sample_falls_back():
