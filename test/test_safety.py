@@ -156,6 +156,26 @@ def test_over_temperature_cuts_the_voltage_until_below_the_hysteresis():
                                                               if e.tripped)
 
 
+def test_wires_of_their_own_model_each_follow_theirs_and_trip_alone():
+    """One model per wire (a hand whose fingers differ): each estimate runs on its own model."""
+    from dataclasses import replace
+    thin = replace(MODEL, heat_capacity=MODEL.heat_capacity * 0.5)  # heats twice as fast
+    limits = SafetyLimits(temperature_limit=60.0, temperature_hysteresis=15.0)
+    layer = SafetyLayer([MODEL, thin], limits, ('index_left', 'index_right'), 25.0, armed=True)
+    alone = SafetyLayer(MODEL, limits, ('wire',), 25.0, armed=True)
+    alone_thin = SafetyLayer(thin, limits, ('wire',), 25.0, armed=True)
+    for _ in range(3000):
+        both = layer.apply((2.0, 2.0), DT)
+        assert both[0] == alone.apply((2.0,), DT)[0]
+        assert both[1] == alone_thin.apply((2.0,), DT)[0]
+    assert layer.estimates[0].temperature == alone.estimates[0].temperature
+    assert layer.estimates[1].temperature == alone_thin.estimates[0].temperature
+    assert layer.hot == [False, True]  # the thin wire tripped, the other goes on
+    assert layer.events[0].channel == 'index_right'
+    with pytest.raises(ValueError, match='one per wire'):
+        SafetyLayer([MODEL, thin], limits, ('wire',), 25.0)
+
+
 def test_the_reason_holds_while_the_trip_does_and_is_counted_once():
     limits = SafetyLimits(temperature_limit=60.0, temperature_hysteresis=15.0)
     layer = SafetyLayer(MODEL, limits, ('wire',), 25.0, armed=True)

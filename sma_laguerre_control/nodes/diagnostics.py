@@ -22,30 +22,45 @@ WARN = DiagnosticStatus.WARN
 ERROR = DiagnosticStatus.ERROR
 
 
+Report = tuple[Any, str, dict[str, Any]]
+"""What a node reports: (level, message, {key: value})."""
+
+
 class Diagnostics:
     """
-    Publish one DiagnosticStatus of a node on /diagnostics at 1 Hz of wall time.
+    Publish a node's DiagnosticStatus on /diagnostics at 1 Hz of wall time.
 
     ``report`` returns (level, message, {key: value}); values are formatted here, once a
-    second, never in the 1 kHz paths.
+    second, never in the 1 kHz paths. ``joints`` (a node of several joints) returns a report
+    per joint, {joint: report}, published in the same array as statuses named
+    ``<node>: <joint>`` beside the node's own, so that a fault of one joint shows as that
+    joint's.
     """
 
-    def __init__(self, node: Node, report: Callable[[], tuple[bytes, str, dict[str, Any]]],
-                 period: float = 1.0) -> None:
+    def __init__(self, node: Node, report: Callable[[], Report], period: float = 1.0,
+                 joints: Callable[[], dict[str, Report]] | None = None) -> None:
         self._node = node
         self._report = report
+        self._joints = joints
         self._name = f'{node.get_name()}'
         self._hardware = node.get_fully_qualified_name()
         self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
         self._timer = wall_timer(node, period, self.publish)
 
-    def publish(self) -> None:
-        """Publish the node's status now."""
-        level, message, values = self._report()
-        status = DiagnosticStatus(level=level, name=self._name, message=message,
+    def _status(self, name: str, report: Report) -> DiagnosticStatus:
+        level, message, values = report
+        status = DiagnosticStatus(level=level, name=name, message=message,
                                   hardware_id=self._hardware)
         status.values = [KeyValue(key=k, value=_format(v)) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
+        return status
+
+    def publish(self) -> None:
+        """Publish the node's status now (and its joints')."""
+        statuses = [self._status(self._name, self._report())]
+        if self._joints is not None:
+            statuses += [self._status(f'{self._name}: {joint}', report)
+                         for joint, report in self._joints().items()]
+        array = DiagnosticArray(status=statuses)
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)
 

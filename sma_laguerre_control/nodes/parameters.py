@@ -11,6 +11,7 @@ from rcl_interfaces.msg import (
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from .schema import Param
 
@@ -40,9 +41,9 @@ def descriptor(p: Param) -> ParameterDescriptor:
     elif isinstance(p.default, str):
         descriptor.type = ParameterType.PARAMETER_STRING
     elif isinstance(p.default, list):
-        descriptor.type = (ParameterType.PARAMETER_DOUBLE_ARRAY
-                           if not p.default or isinstance(p.default[0], float)
-                           else ParameterType.PARAMETER_STRING_ARRAY)
+        descriptor.type = (ParameterType.PARAMETER_STRING_ARRAY
+                           if p.names or (p.default and isinstance(p.default[0], str))
+                           else ParameterType.PARAMETER_DOUBLE_ARRAY)
     if p.choices:
         descriptor.additional_constraints = 'one of: ' + ', '.join(p.choices)
     return descriptor
@@ -87,14 +88,39 @@ class ParameterizedNode(Node):
         """Declare parameters (from overrides, else defaults) and check them."""
         for p in params:
             try:
-                declared = self.declare_parameter(p.name, p.default, descriptor(p))
+                declared = self.declare_parameter(
+                    p.name, Parameter.Type.STRING_ARRAY if p.names else p.default,
+                    descriptor(p))
             except (InvalidParameterTypeException, InvalidParameterValueException) as error:
                 raise ConfigurationError(f'parameter {p.name}: {error}') from None
+            if p.names and declared.value is None:  # not set: none
+                self._params[p.name] = p
+                self.values[p.name] = []
+                continue
             reason = p.check(declared.value)
             if reason:
                 raise ConfigurationError(f'parameter {p.name}: {reason}')
             self._params[p.name] = p
             self.values[p.name] = declared.value
+
+    def declare_joints(self, joints: Sequence[str],
+                       params: Sequence[Param]) -> dict[str, list[Any]]:
+        """
+        Declare ``<joint>.<name>`` for every joint and every parameter given; their values.
+
+        The setting of one joint of several: its default is the node's own value of ``name``
+        (declared before), so that a parameter file sets what all joints share once and what
+        differs per joint (``index.static_gain``); range, unit and access are ``name``'s.
+        Returns {name: [the value of each joint, in the order of ``joints``]}.
+        """
+        values: dict[str, list[Any]] = {p.name: [] for p in params}
+        for joint in joints:
+            self.declare([replace(p, name=f'{joint}.{p.name}', default=self.values[p.name],
+                                  description=f'joint {joint}: {p.description}')
+                          for p in params])
+            for p in params:
+                values[p.name].append(self.values[f'{joint}.{p.name}'])
+        return values
 
     def check_values(self) -> None:
         """Run ``checks`` on the declared values; raise ConfigurationError with the reason."""

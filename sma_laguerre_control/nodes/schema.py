@@ -39,6 +39,8 @@ class Param:
     """Read-only parameters are set at start (command line or YAML) and never after."""
     unit: str = field(default='', kw_only=True)
     """SI unit of the value (REP 103), '' for a number without one, a name or a flag."""
+    names: bool = field(default=False, kw_only=True)
+    """A list of names (strings) whose default is empty: declared as a string array not set."""
 
     def __post_init__(self) -> None:
         """Refuse a declaration that contradicts itself (a programming error)."""
@@ -46,6 +48,8 @@ class Param:
             raise ValueError(f'{self.name}: give both low and high, or neither')
         if self.choices and self.default not in self.choices:
             raise ValueError(f'{self.name}: default {self.default!r} is not a choice')
+        if self.names and self.default != []:
+            raise ValueError(f'{self.name}: a list of names starts empty')
 
     @property
     def bounds(self) -> str:
@@ -60,6 +64,8 @@ class Param:
 
     def check(self, value: object) -> str | None:
         """Return why ``value`` is refused (a choice it is not, a non-finite number), or None."""
+        if self.names:
+            return _check_names(value)
         if self.choices and value not in self.choices:
             return f'{value!r} is not one of {", ".join(self.choices)}'
         if isinstance(value, float) and not math.isfinite(value):
@@ -81,6 +87,29 @@ class Param:
         text = f'{self.description} ({"; ".join(facts)})'
         return textwrap.wrap(text, width, initial_indent=indent + '# ',
                              subsequent_indent=indent + '# ', break_on_hyphens=False)
+
+
+NAME_CHARACTERS = frozenset('abcdefghijklmnopqrstuvwxyz0123456789_')
+
+
+def _check_names(value: object) -> str | None:
+    """Return why a list of joint names is refused (not ROS names, or one twice), or None."""
+    names = list(value) if isinstance(value, (list, tuple)) else [value]
+    for name in names:
+        if (not isinstance(name, str) or not name or not set(name) <= NAME_CHARACTERS
+                or name[0].isdigit()):
+            return (f'{name!r} is not a joint name (lowercase letters, digits and underscores, '
+                    'not starting with a digit)')
+    if len(set(names)) != len(names):
+        return f'a joint is named twice in {names!r}'
+    return None
+
+
+JOINTS = Param('joints', [], 'the joints of a rig of several (a hand), in order; empty: one '
+               "joint, the rig's (the rig file gives them: config/hand.yaml)", read_only=True,
+               names=True)
+"""The joints of a graph of several: set once, under /** in config/, as the plant's rig names
+them."""
 
 
 SHARED = (

@@ -160,7 +160,8 @@ class SafetyLayer:
     Parameters
     ----------
     model:
-        The thermal model of the wires (all alike: ``ThermalModel.of_wire``).
+        The thermal model of the wires (``ThermalModel.of_wire``): one for wires all alike,
+        or one per wire (a hand whose fingers differ).
     limits:
         The limits (checked here: ValueError).
     channels:
@@ -174,16 +175,24 @@ class SafetyLayer:
 
     """
 
-    def __init__(self, model: ThermalModel, limits: SafetyLimits, channels: Sequence[str],
-                 ambient: float, air_speed: float = 0.0, armed: bool = False) -> None:
+    def __init__(self, model: ThermalModel | Sequence[ThermalModel], limits: SafetyLimits,
+                 channels: Sequence[str], ambient: float, air_speed: float = 0.0,
+                 armed: bool = False) -> None:
         if not channels:
             raise ValueError('a safety layer needs at least one channel')
         limits.check(ambient)
-        self.model = model
-        self.limits = limits
         self.names = tuple(channels)
         n = len(self.names)
-        self.estimates = [ThermalEstimate(model, ambient, air_speed) for _ in range(n)]
+        models = [model] * n if isinstance(model, ThermalModel) else list(model)
+        if len(models) != n:
+            raise ValueError(f'{n} wire(s) and {len(models)} thermal model(s): give one, or '
+                             'one per wire')
+        self.models = models
+        """The thermal model of each wire."""
+        self.model = models[0]
+        """The first wire's thermal model (all of them, for wires alike)."""
+        self.limits = limits
+        self.estimates = [ThermalEstimate(m, ambient, air_speed) for m in models]
         self.windows = [EnergyWindow(limits.energy_window) for _ in range(n)]
         self.armed = bool(armed)
         self.hot = [False] * n
@@ -307,8 +316,9 @@ class SafetyLayer:
             raise ValueError(f'dt must be a positive number of seconds, got {dt!r}')
         out = self._out
         limits = self.limits
-        model = self.model
+        models = self.models
         for i in range(len(out)):
+            model = models[i]
             v = out[i] if voltages is None else voltages[i]
             if not math.isfinite(v):
                 v = out[i]  # a bad voltage reading: what was applied
