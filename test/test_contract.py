@@ -192,3 +192,22 @@ def test_the_raw_writers_give_what_rclpy_serialises_to_the_bit():
         message.clock.sec, message.clock.nanosec = rng.randrange(0, 2**31), rng.randrange(10**9)
         assert clock.pack(message.clock.sec, message.clock.nanosec) == bytes(
             serialize_message(message))
+
+
+def test_packed_joints_are_what_rclpy_serialises():
+    """JointStateBytes.pack_joints: K joints, the bytes of the message with those numbers."""
+    rng = random.Random(14)
+    names = ['thumb', 'index', 'middle', 'ring', 'little']
+    template = JointState(name=names, position=[0.0] * 5, velocity=[0.0] * 5,
+                          effort=[0.0] * 5)
+    packer = JointStateBytes(template)
+    assert packer.joints == 5
+    for _ in range(200):
+        message = JointState(name=names)
+        message.header.stamp.sec = rng.randrange(0, 2**31)
+        message.header.stamp.nanosec = rng.randrange(0, 10**9)
+        message.position, message.velocity, message.effort = (
+            [rng.uniform(-1.0, 1.0) for _ in range(5)] for _ in range(3))
+        data = packer.pack_joints(message.header.stamp.sec, message.header.stamp.nanosec,
+                                  message.position, message.velocity, message.effort)
+        assert data == bytes(serialize_message(message))

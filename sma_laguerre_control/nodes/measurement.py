@@ -102,6 +102,9 @@ class JointStateBytes:
             raise ValueError('the JointState template does not serialise as little-endian CDR')
         self._buffer = bytearray(data)
         self._position, self._velocity, self._effort = layout
+        self.joints = len(template.name)
+        """How many joints the template names (``pack_joints`` writes that many of each)."""
+        self._array = struct.Struct(f'<{self.joints}d')
 
     def pack(self, sec: int, nanosec: int, position: float, velocity: float,
              effort: float) -> bytes:
@@ -114,6 +117,22 @@ class JointStateBytes:
             _DOUBLE.pack_into(buffer, self._velocity, velocity)
         if self._effort >= 0:
             _DOUBLE.pack_into(buffer, self._effort, effort)
+        return bytes(buffer)
+
+    def pack_joints(self, sec: int, nanosec: int, positions: Sequence[float],
+                    velocities: Sequence[float], efforts: Sequence[float]) -> bytes:
+        """
+        Return the message's bytes with this stamp and the K positions, velocities, efforts.
+
+        For a template of K joints, each of position, velocity and effort K long (the
+        template's values are overwritten; nothing else changes).
+        """
+        buffer = self._buffer
+        array = self._array
+        _STAMP.pack_into(buffer, 4, sec, nanosec)
+        array.pack_into(buffer, self._position, *positions)
+        array.pack_into(buffer, self._velocity, *velocities)
+        array.pack_into(buffer, self._effort, *efforts)
         return bytes(buffer)
 
 
