@@ -1,6 +1,9 @@
 # Rig B (antagonistic pair, paper 4.8): N = 2, Hp = 3, r = 0, a signed command split by sign.
 # Robust profile (docs/controller.md, "Profiles"). For the article's settings, add config/paper.yaml after
 # this file: --ros-args --params-file antagonistic.yaml --params-file paper.yaml
+# Shared values under /**, each node's own under /**/<node>: that node in any namespace, so
+# that several pairs run side by side, one graph per namespace (docs/nodes.md, "Several
+# actuators"): --ros-args -r __ns:=/w1 --params-file antagonistic.yaml, then /w2, ...
 /**:
   ros__parameters:
     # robust (the default: docs/controller.md, "Profiles") or paper (the article literally); the
@@ -31,7 +34,7 @@
     # sample guard: highest physical measurement (rig B: 0.003) (m; -1 .. 1; read-only)
     measurement_max: 0.003      # the rig's physical range
 
-plant:
+/**/plant:
   ros__parameters:
     # rig A (single_wire) or rig B (antagonistic), or a rig file path (read-only)
     rig: antagonistic           # sim/rigs/antagonistic.yaml
@@ -44,7 +47,7 @@ plant:
     # must not heat before someone arms it) (read-only)
     armed_at_start: true        # the simulated rig: the demo and the tests run armed
 
-identifier:
+/**/identifier:
   ros__parameters:
     # directional (DF-RLS, the paper) or exponential forgetting (directional, exponential;
     # read-only)
@@ -57,7 +60,7 @@ identifier:
     # P(0) = p0 I (paper: 1e5) (1e-06 .. 1e+12; read-only)
     initial_covariance: 100000.0
 
-controller:
+/**/controller:
   ros__parameters:
     # r of eq. 21 (paper: 0, 1e-4, 1e-2) (0 .. 1e+06; may change while running)
     control_weight: 0.0
@@ -72,12 +75,12 @@ controller:
     # watchdog: wall time without measurements (s; 0.01 .. 60; may change while running)
     measurement_timeout: 0.5
 
-antagonistic_split:
+/**/antagonistic_split:
   ros__parameters:
     # highest voltage sent to either wire (V; 0 .. 48; may change while running)
     voltage_max: 3.0            # positive heats the right wire
 
-reference_generator:
+/**/reference_generator:
   ros__parameters:
     # reference profile in sim/references, or a path (read-only)
     profile: variable_steps     # scaled and shifted so that both wires work (paper 4.8)
@@ -86,7 +89,7 @@ reference_generator:
     # reference = scale * profile + offset (m; -0.1 .. 0.1; read-only)
     offset: -0.00095
 
-recorder:
+/**/recorder:
   ros__parameters:
     # mcap or sqlite3 (mcap, sqlite3; read-only)
     storage: mcap

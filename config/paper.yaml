@@ -2,7 +2,8 @@
 # projection). Give it after a rig's file, which it overrides:
 #   --ros-args --params-file single_wire.yaml --params-file paper.yaml
 # The rig-dependent values of the robust profile are reset to "not set" (0.0), so that the
-# paper profile's own defaults apply.
+# paper profile's own defaults apply. In a namespace (one graph per actuator), the same after
+# -r __ns:=/w1: /** reaches every node in any namespace.
 /**:
   ros__parameters:
     # robust (the default: docs/controller.md, "Profiles") or paper (the article literally); the

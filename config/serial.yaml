@@ -3,13 +3,15 @@
 #   --ros-args --params-file single_wire.yaml --params-file serial.yaml
 # The calibration below is the emulator's and the shipped firmware's defaults (10-bit ADC,
 # 10 um per count from -1 mm, 5 V and 1 A full scale, a 4 V supply): measure a real board's
-# (docs/hardware.md) and write them here.
+# (docs/hardware.md) and write them here. /**/plant is the plant in any namespace: with one
+# board per actuator, give each plant (-r __ns:=/w1, /w2, ...) a file of its own after this
+# one, with its serial_port and calibration under /**/plant.
 /**:
   ros__parameters:
     # sample guard: bit-identical measurements for this long while the input moves are a stuck
     # sensor (0: off) (s; 0 .. 3600; read-only)
     stuck_time: 2.0             # the shipped board's 10-bit reading of a wire at rest is bit-identical for the 1.5 s that 3 V takes to move it
-plant:
+/**/plant:
   ros__parameters:
     # simulation (the simulated rig) or serial (a board on serial_port, docs/protocol.md)
     # (simulation, serial; read-only)

@@ -1,5 +1,9 @@
 # Rig A (one wire under a dead weight), robust profile (docs/controller.md, "Profiles").
-# Values shared by several nodes are set once, for every node, under /**.
+# Values shared by several nodes are set once, for every node, under /**; each node's own are
+# under /**/<node>, which matches that node in any namespace, so that one graph per actuator
+# can run side by side, each in a namespace of its own (docs/nodes.md, "Several actuators"):
+#   ros2 run sma_laguerre_control plant --ros-args -r __ns:=/w1 --params-file single_wire.yaml
+#   (the same for identifier and controller; then /w2, ...; references on /w1/reference, ...)
 # Doubles are written with a decimal point: ROS refuses an integer for a double parameter.
 # For the article's Table 1 settings, add config/paper.yaml after this file:
 #   --ros-args --params-file single_wire.yaml --params-file paper.yaml
@@ -33,7 +37,7 @@
     # sample guard: highest physical measurement (rig B: 0.003) (m; -1 .. 1; read-only)
     measurement_max: 0.006      # the rig's physical range
 
-plant:
+/**/plant:
   ros__parameters:
     # rig A (single_wire) or rig B (antagonistic), or a rig file path (read-only)
     rig: single_wire            # sim/rigs/single_wire.yaml
@@ -46,7 +50,7 @@ plant:
     # must not heat before someone arms it) (read-only)
     armed_at_start: true        # the simulated rig: the demo and the tests run armed
 
-identifier:
+/**/identifier:
   ros__parameters:
     # directional (DF-RLS, the paper) or exponential forgetting (directional, exponential;
     # read-only)
@@ -59,7 +63,7 @@ identifier:
     # P(0) = p0 I (paper: 1e5) (1e-06 .. 1e+12; read-only)
     initial_covariance: 100000.0  # Table 1
 
-controller:
+/**/controller:
   ros__parameters:
     # r of eq. 21 (paper: 0, 1e-4, 1e-2) (0 .. 1e+06; may change while running)
     control_weight: 0.0
@@ -74,12 +78,12 @@ controller:
     # watchdog: wall time without measurements (s; 0.01 .. 60; may change while running)
     measurement_timeout: 0.5
 
-reference_generator:
+/**/reference_generator:
   ros__parameters:
     # reference profile in sim/references, or a path (read-only)
     profile: variable_steps     # sim/references/variable_steps.yaml
 
-recorder:
+/**/recorder:
   ros__parameters:
     # mcap or sqlite3 (mcap, sqlite3; read-only)
     storage: mcap

@@ -349,8 +349,9 @@ def test_refused_references_are_ignored_as_the_controller_ignores_them(tmp_path,
 def test_the_default_reference_range_is_the_widest_of_the_configs():
     import yaml
     from sma_laguerre_control.nodes.graph import Graph
-    bands = [yaml.safe_load(Graph.config(rig).read_text())['controller']['ros__parameters']
-             for rig in ('single_wire', 'antagonistic')]
+    rigs = ('single_wire', 'antagonistic')
+    files = [yaml.safe_load(Graph.config(rig).read_text()) for rig in rigs]
+    bands = [file['/**/controller']['ros__parameters'] for file in files]
     assert analysis.REFERENCE_RANGE == (min(b['reference_min'] for b in bands),
                                         max(b['reference_max'] for b in bands))
 

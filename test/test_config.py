@@ -22,11 +22,25 @@ CONFIG = Path(__file__).resolve().parents[1] / 'config'
 FILES = sorted(CONFIG.glob('*.yaml'))
 
 
+def section_params(section, params):
+    """
+    Return {node: parameters} of the nodes a section is for: /** every node, /**/<node> one.
+
+    rcl matches /** with any namespace and node, /**/plant with a node named plant in any
+    namespace; a bare plant would reach only the root's plant (test_namespaces.py).
+    """
+    if section == '/**':
+        return params
+    node = section.removeprefix('/**/')
+    assert section.startswith('/**/') and node in params, f'{section!r} names no node'
+    return {node: params[node]}
+
+
 @pytest.mark.parametrize('path', FILES, ids=[p.name for p in FILES])
 def test_config_values_are_valid_for_their_declaration(path):
     params = node_params()
     for section, body in yaml.safe_load(path.read_text()).items():
-        nodes = params if section == '/**' else {section: params[section]}
+        nodes = section_params(section, params)
         for name, value in body['ros__parameters'].items():
             found = {p for ps in nodes.values() for p in ps if p.name == name}
             assert len(found) == 1, f'{path.name}: {section}.{name} is not one parameter'
@@ -49,7 +63,29 @@ def test_a_changed_description_changes_the_config():
 
 def test_a_key_that_is_no_parameter_is_refused():
     with pytest.raises(ValueError, match='declared 0 times'):
-        render_config('plant:\n  ros__parameters:\n    rigg: single_wire\n')
+        render_config('/**/plant:\n  ros__parameters:\n    rigg: single_wire\n')
+
+
+@pytest.mark.parametrize('section, words', [
+    ('plant', ("'plant' names no node", 'write /**/plant')),  # the root's plant alone
+    ('/**/planter', ("'/**/planter' names no node", '/**/<node>')),
+    ('/w1/plant', ("'/w1/plant' names no node",)),
+    ('/*/plant', ("'/*/plant' names no node",)),
+])
+def test_a_section_that_names_no_node_in_any_namespace_is_refused(section, words):
+    for text in (f'{section}:\n  ros__parameters:\n    rig: single_wire\n',
+                 f'{section}:\n  ros__parameters: {{}}\n'):  # even without a key
+        with pytest.raises(ValueError) as refused:
+            render_config(text)
+        assert all(word in str(refused.value) for word in words), str(refused.value)
+
+
+def test_every_node_section_is_for_that_node_in_any_namespace():
+    nodes = node_params()
+    for path in FILES:
+        for section in yaml.safe_load(path.read_text()):
+            assert section == '/**' or section in {f'/**/{node}' for node in nodes}, (
+                f'{path.name}: {section}')
 
 
 @pytest.mark.parametrize('node', sorted(node_params()))

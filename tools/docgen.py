@@ -11,7 +11,9 @@ imports another to render text.
   may change while the node runs, description); the controller settings with the ``paper``
   profile's default beside the ``robust`` one.
 - config/*.yaml: the comment above every key is its parameter's description, unit and range
-  (``render_config``); the values, the sections and a note after a value stay as written.
+  (``render_config``); the values, the sections and a note after a value stay as written. A
+  section is ``/**`` (every node) or ``/**/<node>`` (that node in any namespace); any other
+  is refused (``section_nodes``).
 """
 
 from __future__ import annotations
@@ -132,12 +134,37 @@ def render_parameters() -> str:
     return '\n'.join(parts)
 
 
+EVERY_NODE = '/**'
+"""The section of the values for every node, in any namespace."""
+ANY_NAMESPACE = '/**/'
+"""What a node's own section starts with: ``/**/plant`` is a node named plant anywhere."""
+
+
+def section_nodes(section: str, params: Mapping[str, tuple[Param, ...]]
+                  ) -> Mapping[str, tuple[Param, ...]]:
+    """
+    Return the parameters of the nodes a config section is for: {node name: its parameters}.
+
+    ``/**`` is every node; ``/**/<node>`` the node of that name in any namespace (rcl's
+    node-name wildcards), so that a graph started in a namespace (``-r __ns:=/w1``) gets the
+    same values as in the root. Any other section is refused: a bare ``plant`` reaches only
+    the root's plant, and a name that is no node reaches none.
+    """
+    if section == EVERY_NODE:
+        return params
+    name = section[len(ANY_NAMESPACE):] if section.startswith(ANY_NAMESPACE) else ''
+    if name not in params:
+        hint = f'; write {ANY_NAMESPACE}{section}' if section in params else ''
+        raise ValueError(f'section {section!r} names no node: {EVERY_NODE} or '
+                         f'{ANY_NAMESPACE}<node>, the nodes being {", ".join(params)}{hint}')
+    return {name: params[name]}
+
+
 def _declaration(section: str, name: str, params: Mapping[str, tuple[Param, ...]]) -> Param:
-    """Return the declaration of parameter ``name`` in a config section (a node, or /**)."""
-    nodes = params if section == '/**' else {section: params.get(section, ())}
-    found = {p for ps in nodes.values() for p in ps if p.name == name}
+    """Return the declaration of parameter ``name`` in a config section (``section_nodes``)."""
+    found = {p for ps in section_nodes(section, params).values() for p in ps if p.name == name}
     if len(found) != 1:
-        where = 'any node' if section == '/**' else section
+        where = 'any node' if section == EVERY_NODE else section
         raise ValueError(f'{name}: declared {len(found)} times in {where} '
                          '(a config key must be one parameter)')
     return found.pop()
@@ -150,7 +177,8 @@ def render_config(text: str, params: Mapping[str, tuple[Param, ...]] | None = No
     Kept as written: the header (comment lines before the first section), blank lines, the
     sections, each key's value, and a note after the value (``key: value  # note``) for what
     is particular to the file (where a value comes from). Every other comment line inside a
-    section is the generated description of the key below it.
+    section is the generated description of the key below it. A section is ``/**`` or
+    ``/**/<node>``: any other raises ValueError (``section_nodes``).
     """
     params = node_params() if params is None else params
     out: list[str] = []
@@ -162,6 +190,7 @@ def render_config(text: str, params: Mapping[str, tuple[Param, ...]] | None = No
             out.append(line)  # the header
         elif not indent and stripped.endswith(':'):
             section = stripped[:-1]
+            section_nodes(section, params)  # refused if it names no node
             out.append(line)
         elif stripped.startswith('#') and indent:
             continue  # a generated comment: written again below

@@ -4,7 +4,8 @@ Start the node graph as separate processes, isolated, without ros2 launch.
 Where ros2 launch exists, launch/*.launch.py start the same graph. Here (and in the tests,
 and for ``make demo``) ``Graph`` starts each executable with ``--ros-args``, the rig's
 parameter file from config/, and per-node overrides, on a ROS domain of its own with
-localhost-only discovery, and stops them with SIGINT (then SIGKILL if one hangs).
+localhost-only discovery, optionally in a namespace (one graph per actuator, side by side on
+one domain), and stops them with SIGINT (then SIGKILL if one hangs).
 ROS-free: it only runs processes.
 """
 
@@ -79,12 +80,21 @@ class Graph:
         order, a later one overriding: e.g. the rig's, then config/paper.yaml), or None.
     log_dir:
         Where each process's output goes (``<name>.log``); None: discarded.
+    namespace:
+        The namespace of every node (``/w1``: ``-r __ns:=/w1``, so that the relative topics
+        are ``/w1/joint_states``, ...); empty: the root namespace. The sections of config/
+        name their nodes in any namespace (``/**/plant``).
 
     """
 
     def __init__(self, domain_id: int,
                  params_file: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
-                 | None = None, log_dir: str | os.PathLike[str] | None = None) -> None:
+                 | None = None, log_dir: str | os.PathLike[str] | None = None,
+                 namespace: str = '') -> None:
+        if namespace and (not namespace.startswith('/') or namespace.endswith('/')):
+            raise ValueError(f'namespace {namespace!r}: absolute, without a trailing slash '
+                             "('/w1'), or empty for the root")
+        self.namespace = namespace
         self.env = isolated_environment(domain_id)
         if params_file is None:
             self.params_files: list[str] = []
@@ -109,12 +119,14 @@ class Graph:
         """
         Return the command line of one node.
 
-        The overrides go into a parameter file of their own, for this node by name, given
-        after the others. A ``-p`` override applies to every node (``/**``), and rclpy lets a
-        node's own entry in a file win over it, so ``-p scale:=1.0`` would lose to the
-        ``reference_generator: scale: 0.5`` of config/antagonistic.yaml.
+        The overrides go into a parameter file of their own, for this node by its fully
+        qualified name (``_overrides``), given after the others. A ``-p`` override applies to
+        every node (``/**``), and rclpy lets a node's own entry in a file win over it, so
+        ``-p scale:=1.0`` would lose to the ``/**/reference_generator: scale: 0.5`` of
+        config/antagonistic.yaml. ``node_name`` renames the node (``-r __node:=``): it then
+        gets the ``/**`` values of the files, not the sections of the name it had.
         """
-        command = [executable(name), '--ros-args']
+        command = [executable(name), '--ros-args', *self._remaps()]
         for path in self.params_files:
             command += ['--params-file', path]
         if params:
@@ -124,8 +136,19 @@ class Graph:
             command += ['-r', f'__node:={node_name}']
         return command
 
+    def _remaps(self) -> list[str]:
+        """Return the remapping arguments of the graph's namespace (none for the root)."""
+        return ['-r', f'__ns:={self.namespace}'] if self.namespace else []
+
     def _overrides(self, label: str, node_name: str, params: Mapping[str, Any]) -> Path:
-        """Write a node's overrides as a parameter file; return its path."""
+        """
+        Write a node's overrides as a parameter file; return its path.
+
+        The section is the node's fully qualified name (``/w1/plant``, ``/plant``): no file of
+        config/ has it, so it comes after their sections, and rclpy applies the sections that
+        match a node in the order they first appear (not the most specific last): it wins over
+        ``/**`` and ``/**/plant``. (A bare ``plant`` would reach only the root's plant.)
+        """
         import yaml
         if self.log_dir is not None:
             folder = self.log_dir
@@ -136,7 +159,8 @@ class Graph:
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f'{label}.params.yaml'
         values = {key: _plain(value) for key, value in params.items()}
-        path.write_text(yaml.safe_dump({node_name: {'ros__parameters': values}}))
+        section = f'{self.namespace}/{node_name}'
+        path.write_text(yaml.safe_dump({section: {'ros__parameters': values}}))
         return path
 
     def start(self, name: str, params: Mapping[str, Any] | None = None,
@@ -165,11 +189,12 @@ class Graph:
         Start several nodes in one process (``nodes.composed``): {name: overrides or None}.
 
         Each node's overrides go into a parameter file of their own for it by name, as with
-        ``start``; the process is ``self.processes[label]``.
+        ``start``; the process is ``self.processes[label]``; the nodes are in the graph's
+        namespace.
         """
         if 'recorder' in nodes:
             self.recorders.add(label)
-        command = [executable('composed'), *nodes, '--ros-args']
+        command = [executable('composed'), *nodes, '--ros-args', *self._remaps()]
         for path in self.params_files:
             command += ['--params-file', path]
         for name, params in nodes.items():
