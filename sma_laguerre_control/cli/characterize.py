@@ -9,6 +9,10 @@ Plots (in --out, default runs/characterize):
   and in the breeze of sim/disturbances/air_blow.yaml;
 - ``fig13_antagonistic.png``: rig B under a slow sine of 3 V split by sign: the inputs and the
   pinched loop of displacement against input (the paper's Fig. 13).
+
+``--hand NAME_OR_FILE`` characterises a hand instead (a rig file of kind hand): each joint's
+stroke each way, its cooling, its hottest wire and that driving it alone moves no other
+joint (``characterization.hand_figures``); printed only, no plots.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from . import common as cli
 from ..experiments import characterization as ch
 from ..plant import AntagonisticPair, SingleWire
 from ..scenario.files import ScenarioError
+from ..scenario.hands import HandRig
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -37,8 +42,27 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help='rig A file in sim/rigs or a path (default: %(default)s)')
     parser.add_argument('--rig-b', default='antagonistic', metavar='NAME_OR_FILE',
                         help='rig B file in sim/rigs or a path (default: %(default)s)')
+    parser.add_argument('--hand', metavar='NAME_OR_FILE',
+                        help='characterise this hand (kind hand) instead of rigs A and B')
     parser.add_argument('--no-plots', action='store_true', help='print the figures only')
     return parser.parse_args(argv)
+
+
+def characterize_hand(name: str) -> int:
+    """Print each joint's figures of a hand; 2 (one line on stderr) for bad input."""
+    try:
+        rig = cli.load_any_rig(name)
+    except ScenarioError as error:
+        return cli.fail('characterize', error)
+    if not isinstance(rig, HandRig):
+        return cli.fail('characterize',
+                        f'{rig.path}: a rig of kind {rig.kind}; --hand takes one of kind hand')
+    start = time.perf_counter()
+    figures = ch.hand_figures(rig)
+    print(f'hand: {rig.path}')
+    print('\n'.join(figures.lines()))
+    print(f'characterisation took {time.perf_counter() - start:.1f} s')
+    return 0
 
 
 def plot_hysteresis(rig_a, path: Path) -> None:
@@ -111,6 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parse_args(argv)
     except cli.UsageError as error:
         return cli.fail('characterize', error)
+    if args.hand is not None:
+        return characterize_hand(args.hand)
     try:
         rig_a = cli.load_rig(args.rig_a)
         rig_b = cli.load_rig(args.rig_b)

@@ -10,13 +10,17 @@ an unknown option) raise ``UsageError`` instead of printing the usage and exitin
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import math
 import sys
-from typing import NoReturn
+from typing import NoReturn, TypeVar
 
 from ..scenario.files import ScenarioError
+from ..scenario.hands import HandRig, load_any_rig as load_any
 from ..scenario.rigs import load_rig as load, Rig
 from ..text import one_line
+
+T = TypeVar('T')
 
 
 class UsageError(Exception):
@@ -72,8 +76,17 @@ def load_rig(name: str) -> Rig:
     is not UTF-8 (UnicodeDecodeError, whose message names no file) and YAML nested too deeply
     for PyYAML's recursive parser (RecursionError).
     """
+    return _loaded(load, name)
+
+
+def load_any_rig(name: str) -> Rig | HandRig:
+    """Load a rig file of any kind, a hand too (``scenario.load_any_rig``), as ``load_rig``."""
+    return _loaded(load_any, name)
+
+
+def _loaded(loader: Callable[[str], T], name: str) -> T:
     try:
-        return load(name)
+        return loader(name)
     except ScenarioError:
         raise
     except UnicodeDecodeError as error:

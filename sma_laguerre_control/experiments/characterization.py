@@ -3,6 +3,9 @@ Open-loop characterisation of the simulated rigs: the protocols and the figures 
 
 Used by the ``characterize`` executable (which adds plots) and by the tests, so that the
 figures printed, plotted and tested come from the same runs. ROS-free; numpy only.
+
+``figures`` measures rigs A and B; ``hand_figures`` each joint of a hand (its stroke each way,
+its cooling, and that driving it moves no other joint).
 """
 
 from __future__ import annotations
@@ -14,7 +17,8 @@ import math
 import numpy as np
 
 
-from ..plant import AntagonisticPair, SingleWire, split_by_sign
+from ..plant import AntagonisticPair, Hand, SingleWire, split_by_sign
+from ..scenario.hands import HandRig, load_hand
 from ..scenario.rigs import load_rig, Rig
 
 DT = 1e-3
@@ -192,3 +196,128 @@ def figures(rig_a: Rig | None = None, rig_b: Rig | None = None) -> Figures:
         breeze_air_speed=BREEZE, pair_right=float(right), pair_left=float(left),
         pair_zero_input_ratio=max(abs(v) for v in zero_input) / extreme,
         pair_max=float(x.max()), pair_min=float(x.min()), pair_zero_input=zero_input)
+
+
+HAND_HOLD = 20.0
+"""How long the hand's protocol holds the supply limit on a wire, s (as rig B's figure)."""
+HAND_COOL = 40.0
+"""How long it then holds 0 V, s (every finger comes to rest well within it)."""
+COUPLING_HOLD = 5.0
+"""How long the coupling check drives one joint alone, s (it has moved by then)."""
+
+
+@dataclass
+class JointFigures:
+    """
+    The open-loop figures of one joint of a hand.
+
+    ``positive`` is the supply limit on the right wire of a pair (or on a single wire),
+    ``negative`` on the left wire (NaN for a single wire): the stroke after ``HAND_HOLD`` s
+    from rest, the time to 90 % of it, the cooling time at 0 V (from the cut until the
+    displacement stays within 10 % of the stroke of where it comes to rest) and that rest.
+    """
+
+    name: str
+    kind: str
+    stroke_positive: float
+    stroke_negative: float
+    rise_positive: float
+    rise_negative: float
+    cooling_positive: float
+    cooling_negative: float
+    rest_positive: float
+    rest_negative: float
+    peak_temperature: float
+    """degC, the hottest any of its wires got."""
+    peak_current: float
+    """A, the most any of its wires drew."""
+    coupling: float
+    """m, the largest displacement of any other joint while this one alone was driven."""
+
+    def line(self) -> str:
+        """Return the figures as one printable line."""
+        text = (f'{self.name}: stroke {self.stroke_positive * 1e3:+.3f} mm (90 % after '
+                f'{self.rise_positive:.1f} s, cooled in {self.cooling_positive:.1f} s to '
+                f'{self.rest_positive * 1e3:+.3f} mm)')
+        if self.kind == 'antagonistic':
+            text += (f', {self.stroke_negative * 1e3:+.3f} mm (90 % after '
+                     f'{self.rise_negative:.1f} s, cooled in {self.cooling_negative:.1f} s to '
+                     f'{self.rest_negative * 1e3:+.3f} mm)')
+        return (text + f'; at most {self.peak_temperature:.0f} degC, {self.peak_current:.3f} A;'
+                f' other joints moved {self.coupling * 1e3:.3f} mm')
+
+
+@dataclass
+class HandFigures:
+    """The open-loop figures of each joint of a hand (``hand_figures``)."""
+
+    joints: list[JointFigures]
+
+    def joint(self, name: str) -> JointFigures:
+        """Return one joint's figures."""
+        return next(j for j in self.joints if j.name == name)
+
+    def lines(self) -> list[str]:
+        """Return the figures as printable lines, one per joint."""
+        return [j.line() for j in self.joints]
+
+
+def run_hand(hand: Hand, commands: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Apply a row of K signed commands per sample; return displacement, temperature, current."""
+    n = commands.shape[0]
+    x = np.empty((n, len(hand.joints)))
+    temperature = np.empty((n, hand.channels))
+    current = np.empty((n, hand.channels))
+    for k in range(n):
+        x[k] = hand.apply(hand.split(commands[k]), DT)
+        temperature[k] = hand.temperatures
+        current[k] = hand.currents
+    return x, temperature, current
+
+
+def _step_figures(x: np.ndarray, hold: int) -> tuple[float, float, float, float]:
+    """Return (stroke, time to 90 %, cooling time, rest) of one joint's step and cooling."""
+    stroke = float(x[hold - 1])
+    rise = float((np.argmax(np.abs(x[:hold]) >= 0.9 * abs(stroke)) + 1) * DT)
+    cooling = x[hold:]
+    rest = float(cooling[-1])
+    away = np.nonzero(np.abs(cooling - rest) > 0.1 * abs(stroke - rest))[0]
+    cooled = float((away[-1] + 1) * DT) if away.size else 0.0
+    return stroke, rise, cooled, rest
+
+
+def hand_figures(rig: HandRig | None = None) -> HandFigures:
+    """
+    Run the hand's open-loop protocols and return each joint's figures.
+
+    Every joint at once (they are independent: test_hand.py checks it to the bit): the supply
+    limit on the right wire (a single wire: its wire) for ``HAND_HOLD`` s from rest, then 0 V
+    for ``HAND_COOL`` s; then, on a new hand, the same on the left wires. Then each joint alone
+    for ``COUPLING_HOLD`` s on a new hand, the others at 0 V: how far the others moved.
+    """
+    rig = rig or load_hand('hand')
+    limit = rig.supply_limit
+    hold, cool = int(round(HAND_HOLD / DT)), int(round(HAND_COOL / DT))
+    pairs = np.array([joint.kind == 'antagonistic' for joint in rig.joints])
+    runs = {}
+    for sign in (1.0, -1.0):
+        level = np.where(pairs, sign * limit, limit if sign > 0 else 0.0)
+        commands = np.vstack([np.tile(level, (hold, 1)), np.zeros((cool, len(rig.joints)))])
+        runs[sign] = run_hand(rig.build(), commands)
+    figures = []
+    slices = rig.build().slices
+    for k, joint in enumerate(rig.joints):
+        wires = slices[k]
+        positive = _step_figures(runs[1.0][0][:, k], hold)
+        negative = (_step_figures(runs[-1.0][0][:, k], hold) if pairs[k]
+                    else (math.nan,) * 4)
+        alone = np.zeros((int(round(COUPLING_HOLD / DT)), len(rig.joints)))
+        alone[:, k] = limit
+        others = np.delete(run_hand(rig.build(), alone)[0], k, axis=1)
+        figures.append(JointFigures(
+            joint.name, joint.kind, positive[0], negative[0], positive[1], negative[1],
+            positive[2], negative[2], positive[3], negative[3],
+            peak_temperature=max(float(runs[s][1][:, wires].max()) for s in runs),
+            peak_current=max(float(runs[s][2][:, wires].max()) for s in runs),
+            coupling=float(np.abs(others).max()) if others.size else 0.0))
+    return HandFigures(figures)

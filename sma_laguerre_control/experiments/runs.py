@@ -26,13 +26,14 @@ from typing import Any, cast
 
 import numpy as np
 
-from .tuning import tune_rig
+from .tuning import HandTuning, tune_hand, tune_rig
 from .. import analysis
 from ..core import sample_guard
 from ..core.control import LawStatus, PIController, SATURATED, status_share
 from ..core.loop import ClosedLoop, LoopSettings, profile
-from ..plant import MeasuredPlant, SingleWire
+from ..plant import MeasuredHand, MeasuredPlant, SingleWire
 from ..scenario.disturbances import load_disturbances
+from ..scenario.hands import HandRig, load_any_rig, load_hand
 from ..scenario.references import load_reference, ReferenceProfile
 from ..scenario.rigs import load_rig, Rig
 
@@ -217,10 +218,22 @@ class _Disturbed:
         return self.plant.step(u, dt)
 
 
-def make_plant(spec: Spec, rig: Rig | None = None):
-    """Return the measured (and disturbed) rig of a run (``rig``: its loaded parameters)."""
-    rig = rig or load_rig(spec.rig)
+def make_plant(spec: Spec, rig: Rig | HandRig | None = None):
+    """
+    Return the measured (and disturbed) rig of a run (``rig``: its loaded parameters).
+
+    A hand (a ``HandRig``, or ``spec.rig`` naming a hand file) gives a ``MeasuredHand``:
+    ``step(commands (K,), dt) -> measurements (K,)``, its sensors seeded from ``spec.seed``
+    (``plant.joint_seeds``); a disturbance schedule then blows on every joint.
+    """
+    rig = rig or load_any_rig(spec.rig)
+    if isinstance(rig, HandRig):
+        return _disturbed(MeasuredHand(rig.build(), rig.make_sensor(spec.seed)), spec)
     plant = MeasuredPlant(rig.build(), rig.make_sensor(spec.seed))
+    return _disturbed(plant, spec)
+
+
+def _disturbed(plant, spec: Spec):
     if spec.disturbances:
         return _Disturbed(plant, load_disturbances(spec.disturbances))
     return plant
@@ -305,6 +318,22 @@ def tuned_settings(rig: Rig, model_input: str = 'voltage') -> dict[str, float]:
     any rig file given with ``--rig`` is run with settings of its own (tuning, module docstring).
     """
     return dict(_tuned(str(rig.path), model_input))
+
+
+@functools.lru_cache(maxsize=4)
+def _tuned_hand(path: str, model_input: str) -> HandTuning:
+    return tune_hand(load_hand(path), model_input, DT)
+
+
+def tuned_hand(rig: HandRig, model_input: str = 'voltage') -> HandTuning:
+    """
+    Return a hand's per-joint settings, as ``tune --rig`` recommends them (cached per file).
+
+    ``tuned_hand(rig).joint_settings(name)`` are a joint's ``LoopSettings`` fields (its own
+    Laguerre time constant and static gain, the hand's model period); ``tuned_settings`` takes
+    one-joint rigs only, not the ``Rig`` of a hand's joint (whose file is the hand's).
+    """
+    return _tuned_hand(str(rig.path), model_input)
 
 
 def run(spec: Spec) -> Result:

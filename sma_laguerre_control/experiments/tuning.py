@@ -27,17 +27,27 @@ The recommendation (``recommend``), each rule with its reason:
   and each tick averages the sensor noise over 10 samples at 1 kHz.
 - **Static-gain prior = the fitted static gain**, in m/V (m/V^2 with the squared model input,
   for which the voltage step is squared).
+
+A hand (``tune_hand``) is tuned joint by joint, each from its own step, for a parameter file
+with per-joint keys (``index.laguerre_time_constant``, ``index.static_gain``) and one
+``model_period`` for the hand (``HandTuning``: the smallest of the joints', and why);
+``hand_config_mismatches`` checks that a parameter file holds them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 import math
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..core.model_input import ModelInput
+from ..plant.hand import joint_seeds
 from ..plant.sensor import MeasuredPlant
+from ..scenario.hands import HandRig, load_hand
 from ..scenario.rigs import load_rig, Rig
 
 RESOLUTION = 500.0
@@ -176,3 +186,113 @@ def tune_rig(rig: Rig | str, model_input: ModelInput | str = ModelInput.VOLTAGE,
     time, voltage, output = rig_step(rig, dt=sample_period)
     model = fit_step(time, voltage, output, model_input)
     return model, recommend(model, sample_period)
+
+
+@dataclass(frozen=True)
+class JointTuning:
+    """One joint's open-loop step, its model and its own recommendation."""
+
+    name: str
+    model: StepModel
+    recommendation: Recommendation
+
+
+@dataclass(frozen=True)
+class HandTuning:
+    """
+    The robust profile's settings of each joint of a hand, for a ROS parameter file.
+
+    Per joint ``<joint>.laguerre_time_constant`` and ``<joint>.static_gain`` (its own step's),
+    and one ``model_period`` for the hand: the smallest of the joints' recommendations. The
+    rule gives each joint the largest preferred period not above its tau / 500; the smallest of
+    those is the largest that every joint's rule allows, and one model period lets a batched
+    controller tick every joint on one timer.
+    """
+
+    joints: tuple[JointTuning, ...]
+    model_period: float
+    """s, the smallest of the joints' recommended model periods."""
+
+    def joint(self, name: str) -> JointTuning:
+        """Return a joint's tuning by name."""
+        for joint in self.joints:
+            if joint.name == name:
+                return joint
+        raise KeyError(f'no joint {name!r}; the joints are {[j.name for j in self.joints]}')
+
+    def joint_settings(self, name: str) -> dict[str, float]:
+        """Return one joint's LoopSettings fields (with the hand's model period)."""
+        recommendation = self.joint(name).recommendation
+        return {'laguerre_time_constant': recommendation.laguerre_time_constant,
+                'model_period': self.model_period,
+                'static_gain': recommendation.static_gain}
+
+    def settings(self) -> dict[str, float]:
+        """Return the ROS parameters: ``model_period`` and ``<joint>.<setting>``, in order."""
+        out = {'model_period': self.model_period}
+        for joint in self.joints:
+            out[f'{joint.name}.laguerre_time_constant'] = (
+                joint.recommendation.laguerre_time_constant)
+            out[f'{joint.name}.static_gain'] = joint.recommendation.static_gain
+        return out
+
+
+def tune_hand(hand: HandRig | str, model_input: ModelInput | str = ModelInput.VOLTAGE,
+              sample_period: float = 1e-3, voltage: float | None = None) -> HandTuning:
+    """
+    Step each joint of a hand open loop, alone, and return the settings of each (``HandTuning``).
+
+    Each joint's step is ``rig_step`` of its own rig (as ``tune`` steps rig B: the supply limit
+    on the right wire of a pair), through its sensor seeded as the measured hand of seed 0
+    seeds it; the joints are independent, so a joint stepped alone is that joint in the hand.
+    """
+    loaded = load_hand(hand) if isinstance(hand, str) else hand
+    seeds = joint_seeds(0, len(loaded.joints))
+    joints = []
+    for joint, seed in zip(loaded.joints, seeds):
+        assert seed is not None  # derived from 0
+        time, volts, output = rig_step(joint.rig, voltage, seed=seed, dt=sample_period)
+        model = fit_step(time, volts, output, model_input)
+        joints.append(JointTuning(joint.name, model, recommend(model, sample_period)))
+    period = min(j.recommendation.model_period for j in joints)
+    return HandTuning(tuple(joints), period)
+
+
+def flat_parameters(parameters: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Return ROS parameters with nested mappings joined by dots: {'index.static_gain': ...}."""
+    out: dict[str, Any] = {}
+    for key, value in parameters.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flat_parameters(value, f'{name}.'))
+        else:
+            out[name] = value
+    return out
+
+
+def hand_config_mismatches(config: Path | str, tuning: HandTuning | None = None,
+                           node: str = '/**') -> list[str]:
+    """
+    Return what a hand's parameter file lacks or holds otherwise than ``tune`` recommends.
+
+    ``config`` is a ROS parameter file (config/hand.yaml); the settings are read from
+    ``node``'s ``ros__parameters`` (default ``/**``, as the shipped files hold them), nested
+    (``index: {static_gain: ...}``) or dotted (``index.static_gain``). ``tuning`` defaults to
+    ``tune_hand('hand')``. An empty list: the file holds every setting as recommended.
+    """
+    import yaml
+    tuning = tuning or tune_hand('hand')
+    path = Path(config)
+    document = yaml.safe_load(path.read_text())
+    try:
+        parameters = document[node]['ros__parameters']
+    except (KeyError, TypeError):
+        return [f'{path}: no {node} ros__parameters']
+    held = flat_parameters(parameters)
+    problems = []
+    for name, value in tuning.settings().items():
+        if name not in held:
+            problems.append(f'{path}: {node} {name}: missing; tune recommends {value!r}')
+        elif held[name] != value:
+            problems.append(f'{path}: {node} {name}: {held[name]!r}; tune recommends {value!r}')
+    return problems

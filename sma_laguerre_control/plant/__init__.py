@@ -14,14 +14,19 @@ ROS-free, numpy only, and free of files: a rig is made from its parameters
     takes the two voltages.
 ``Sensor``, ``MeasuredPlant``
     Noise, quantisation and bias, apart from the physics; a rig seen through its sensor.
+``Hand``, ``HandSensor``, ``MeasuredHand``
+    Several independent joints (single wires or pairs) in one plant, with one air and one
+    supply: ``apply(voltages (W,), dt) -> displacements (K,)``; a sensor per joint.
 ``FirstOrderPlant``
     A linear test plant.
 """
 
 from .actuator import Actuator, split_by_sign
+from .hand import Hand, HandSensor, joint_seeds, MeasuredHand
 from .linear import FirstOrderPlant
 from .rigs import AntagonisticPair, RigParameters, SingleWire
 from .sensor import MeasuredPlant, Sensor
 
-__all__ = ['Actuator', 'AntagonisticPair', 'FirstOrderPlant', 'MeasuredPlant', 'RigParameters',
-           'Sensor', 'SingleWire', 'split_by_sign']
+__all__ = ['Actuator', 'AntagonisticPair', 'FirstOrderPlant', 'Hand', 'HandSensor', 'joint_seeds',
+           'MeasuredHand', 'MeasuredPlant', 'RigParameters', 'Sensor', 'SingleWire',
+           'split_by_sign']

@@ -6,6 +6,9 @@ The scenario data of sim/, loaded and checked: rigs, references, disturbances.
 ``rigs``
     Rig files: the schema of each kind, ``load_rig`` -> ``Rig`` (``Rig.build()`` makes the
     simulated rig).
+``hands``
+    Hand files (several joints in one rig): ``load_hand`` -> ``HandRig`` (``build()`` makes a
+    ``plant.Hand``); ``load_any_rig`` loads a file of either kind.
 ``references``
     Reference profiles: ``load_reference`` -> ``ReferenceProfile``.
 ``disturbances``
@@ -14,8 +17,10 @@ The scenario data of sim/, loaded and checked: rigs, references, disturbances.
 
 from .disturbances import DisturbanceSchedule, load_disturbances
 from .files import ScenarioError, sim_directory
+from .hands import HandJoint, HandRig, load_any_rig, load_hand
 from .references import load_reference, ReferenceProfile
 from .rigs import load_rig, Rig
 
-__all__ = ['DisturbanceSchedule', 'load_disturbances', 'load_reference', 'load_rig',
-           'ReferenceProfile', 'Rig', 'ScenarioError', 'sim_directory']
+__all__ = ['DisturbanceSchedule', 'HandJoint', 'HandRig', 'load_any_rig', 'load_disturbances',
+           'load_hand', 'load_reference', 'load_rig', 'ReferenceProfile', 'Rig', 'ScenarioError',
+           'sim_directory']
