@@ -37,7 +37,7 @@ def read_sample(data: bytes) -> tuple[int, int, float, float] | None:
     first = joint_state_first(data)
     if first is not None:
         return first
-    message = _deserialised(data, JointState)
+    message = deserialised(data, JointState)
     if message is None:
         return None
     stamp = message.header.stamp
@@ -56,7 +56,7 @@ def read_reference(data: bytes) -> tuple[int, int, float] | None:
     first = joint_state_first(data)
     if first is not None and first[2] == first[2]:
         return first[0], first[1], first[2]
-    message = _deserialised(data, JointState)
+    message = deserialised(data, JointState)
     if message is None or not len(message.position):
         return None
     return message.header.stamp.sec, message.header.stamp.nanosec, message.position[0]
@@ -73,13 +73,13 @@ def read_weights(data: bytes) -> tuple[int, Sequence[float]] | None:
     array = float64_multiarray(data)
     if array is not None:
         return array
-    message = _deserialised(data, Float64MultiArray)
+    message = deserialised(data, Float64MultiArray)
     if message is None:
         return None
     return message.layout.data_offset, message.data
 
 
-def _deserialised(data: bytes, kind: Any) -> Any:
+def deserialised(data: bytes, kind: Any) -> Any:
     """Return the message of type ``kind`` in the bytes, or None: they are no such message."""
     try:
         return deserialize_message(data, kind)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 
 class Commands:
     """
@@ -32,6 +34,8 @@ class Commands:
         """Whether the commands have lapsed (no command within the timeout)."""
         self.lapses = 0
         """How often they lapsed."""
+        self.refused = 0
+        """Messages of all the channels refused for their length (``take_all``)."""
 
     def take(self, index: int, value: float, now: float) -> bool:
         """Hold a command for channel ``index``; return True if it ends a lapse."""
@@ -46,6 +50,21 @@ class Commands:
             self.lapsed = False
             return True
         return False
+
+    def take_all(self, values: Sequence[float], now: float) -> bool:
+        """
+        Hold a command for every channel at once (wire_voltages); return True if it ends a lapse.
+
+        A message of another length than the channels is refused whole (counted in
+        ``refused``): nothing changes.
+        """
+        if len(values) != len(self.held):
+            self.refused += 1
+            return False
+        ended = False
+        for index in range(len(values)):
+            ended = self.take(index, values[index], now) or ended
+        return ended
 
     @property
     def answered(self) -> bool:

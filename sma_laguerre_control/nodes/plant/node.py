@@ -34,10 +34,11 @@ from time import monotonic
 from typing import Any
 
 from rclpy.node import Node
-from std_msgs.msg import Float64, Header
+from std_msgs.msg import Float64, Float64MultiArray, Header
 from std_srvs.srv import SetBool
 
 from .commands import Commands
+from .hand import HandSimulation, joint_reports
 from .lockstep import Lockstep
 from .output import SampleOutput, self_sensor
 from .parameters import ENVIRONMENT, environment, PARAMS, SAFETY
@@ -45,16 +46,20 @@ from .serial import Serial
 from .simulation import Simulation
 from .state import Backend, PlantState
 from .status import report
-from .wiring import WIRING
+from .wiring import hand_wiring, WIRING
 from ..diagnostics import Diagnostics
+from ..measurement import deserialised
 from ..parameters import ConfigurationError, ParameterizedNode
 from ..process import executor_for, main_for, spin_once
 from ..qos import SAMPLE_QOS
-from ...contract import RECORDER_PROGRESS, stamp_nanoseconds
+from ...contract import (
+    float64_multiarray, RECORDER_PROGRESS, stamp_nanoseconds, WIRE_VOLTAGES)
+from ...plant.hand import Hand
 from ...safety import SafetyLayer, SafetyLimits, ThermalModel
 from ...scenario.disturbances import load_disturbances
 from ...scenario.files import ScenarioError
-from ...scenario.rigs import load_rig, Rig
+from ...scenario.hands import HandRig, load_any_rig
+from ...scenario.rigs import Rig
 
 
 class PlantNode(ParameterizedNode):
@@ -66,14 +71,19 @@ class PlantNode(ParameterizedNode):
         super().__init__('plant', PARAMS)
         v = self.values
         try:
-            rig = load_rig(v['rig'])
+            rig = load_any_rig(v['rig'])
             schedule = load_disturbances(v['disturbances']) if v['disturbances'] else None
         except ScenarioError as error:
             raise ConfigurationError(str(error)) from None
         # The simulated rig, an Actuator (channels, apply(voltages, dt)); on the serial backend
         # the board drives the wires and the rig file only says how many and their thermal model.
+        # A hand (several joints): plant.Hand, its wires' voltages in one message.
+        hand = isinstance(rig, HandRig)
+        if hand and v['backend'] != 'simulation':
+            raise ConfigurationError(f'backend {v["backend"]}: a hand ({rig.path}) runs on the '
+                                     'simulation backend only')
         actuator = rig.build()
-        wiring = WIRING[actuator.channels]
+        wiring = hand_wiring(actuator) if hand else WIRING[actuator.channels]
         self.declare(environment(rig))  # disturbance inputs, changeable while running
         safety = self._safety_layer(rig, wiring.wires)
         for name in ENVIRONMENT:
@@ -82,7 +92,9 @@ class PlantNode(ParameterizedNode):
         self.checks.append(self._check_ambient)
         lockstep = v['time_mode'] == 'lockstep'
         sensor, path = self_sensor(v['self_sensing'], actuator.channels, 1.0 / v['sample_rate'])
-        output = SampleOutput(self, v['actuator_name'] or wiring.name, lockstep, sensor)
+        joint = (list(actuator.joints) if isinstance(actuator, Hand)
+                 else v['actuator_name'] or wiring.name)
+        output = SampleOutput(self, joint, lockstep, sensor)
         if sensor is not None:
             calibration = sensor.calibration
             self.get_logger().info(f'self_sensing: {path} ({calibration.resistance_low:.3f} to '
@@ -93,15 +105,25 @@ class PlantNode(ParameterizedNode):
         self.on_change['command_timeout'] = partial(setattr, self.state, 'command_timeout')
         self.lockstep = Lockstep(self.state) if lockstep else None
         """The lockstep time mode (the gate on answers and on the recorder), None in realtime."""
-        for index, topic in enumerate(wiring.topics):
-            self.create_subscription(Float64, topic, partial(self._on_command, index), SAMPLE_QOS)
-        self.backend: Backend = (
-            Serial(self.state, self.lockstep) if v['backend'] == 'serial'
-            else Simulation(self.state, self.lockstep, rig.make_sensor(v['seed']), schedule))
+        if isinstance(rig, HandRig):
+            self.create_subscription(Float64MultiArray, WIRE_VOLTAGES, self._on_wires,
+                                     SAMPLE_QOS, raw=True)
+            self.backend: Backend = HandSimulation(self.state, self.lockstep,
+                                                   rig.make_sensor(v['seed']), schedule)
+        else:
+            for index, topic in enumerate(wiring.topics):
+                self.create_subscription(Float64, topic, partial(self._on_command, index),
+                                         SAMPLE_QOS)
+            self.backend = (
+                Serial(self.state, self.lockstep) if v['backend'] == 'serial'
+                else Simulation(self.state, self.lockstep, rig.make_sensor(v['seed']),
+                                schedule))
         self.create_subscription(Header, RECORDER_PROGRESS, self._on_progress, SAMPLE_QOS)
         self.create_service(SetBool, '~/arm', self._on_arm)
-        self._diagnostics = Diagnostics(self, partial(report, self.state, self.backend,
-                                                      self.lockstep))
+        self._diagnostics = Diagnostics(
+            self, partial(report, self.state, self.backend, self.lockstep),
+            joints=partial(joint_reports, self.state, actuator)
+            if isinstance(actuator, Hand) else None)
         where = (f'the board on {v["serial_port"]}' if v['backend'] == 'serial'
                  else 'simulated')
         self.get_logger().info(f'{rig.name} ({rig.path}), {where}, in {v["time_mode"]} mode at '
@@ -135,6 +157,22 @@ class PlantNode(ParameterizedNode):
         if state.on_answer is not None:  # lockstep: this answer may complete the sample
             state.on_answer()
 
+    def _on_wires(self, data: bytes) -> None:
+        """Take the voltages of every wire of a hand (raw: ``contract.float64_multiarray``)."""
+        array = float64_multiarray(data)
+        if array is None:
+            message = deserialised(data, Float64MultiArray)
+            if message is None:
+                self.state.commands.refused += 1
+                return
+            array = (message.layout.data_offset, message.data)
+        offset, values = array
+        state = self.state
+        if state.commands.take_all(values[offset:] if offset else values, monotonic()):
+            self.get_logger().info('commands are back')
+        if state.on_answer is not None:  # lockstep: this answer may complete the sample
+            state.on_answer()
+
     def _on_progress(self, message: Header) -> None:
         if self.lockstep is not None:
             self.lockstep.recorded_ns = stamp_nanoseconds(message.stamp)
@@ -142,12 +180,14 @@ class PlantNode(ParameterizedNode):
             self.state.on_answer()
 
     # Safety -------------------------------------------------------------------------------
-    def _safety_layer(self, rig: Rig, wires: Sequence[str]) -> SafetyLayer:
+    def _safety_layer(self, rig: Rig | HandRig, wires: Sequence[str]) -> SafetyLayer:
         """Return the safety layer of the rig's wires, from the parameters."""
         v = self.values
         limits = SafetyLimits(**{p.name: v[p.name] for p in SAFETY if p.name != 'armed_at_start'})
+        models = ([ThermalModel.of_wire(wire) for wire in rig.wire_parameters]
+                  if isinstance(rig, HandRig) else ThermalModel.of_wire(rig.wire))
         try:
-            return SafetyLayer(ThermalModel.of_wire(rig.wire), limits, wires,
+            return SafetyLayer(models, limits, wires,
                                v['ambient_temperature'], v['air_speed'], v['armed_at_start'])
         except ValueError as error:
             raise ConfigurationError(f'safety: {error}') from None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from rclpy.node import Node
@@ -52,14 +53,17 @@ class SampleOutput:
     the stamp of self_sensing.
     """
 
-    def __init__(self, node: Node, joint: str, lockstep: bool,
+    def __init__(self, node: Node, joint: str | Sequence[str], lockstep: bool,
                  sensor: SelfSensor | None) -> None:
+        names = [joint] if isinstance(joint, str) else list(joint)
         self.message = JointState()
-        self.message.name = [joint]
-        self.message.position = [0.0]
-        self.message.velocity = [0.0]
-        self.message.effort = [0.0]
+        self.message.name = names
+        self.message.position = [0.0] * len(names)
+        self.message.velocity = [0.0] * len(names)
+        self.message.effort = [0.0] * len(names)
         self._bytes = JointStateBytes(self.message)
+        self._last = b''
+        """The bytes of the last sample of several joints (``publish_joints``)."""
         self._publisher = node.create_publisher(JointState, MEASUREMENT, SAMPLE_QOS)
         self._clock = ClockMessage()
         self._clock_bytes = ClockBytes()
@@ -100,8 +104,20 @@ class SampleOutput:
             sensing.header.stamp = stamp
             self._sensing_publisher.publish(sensing)
 
+    def publish_joints(self, nanoseconds: int, positions: Sequence[float],
+                       velocities: Sequence[float], efforts: Sequence[float]) -> None:
+        """Publish a sample of several joints: /clock first (lockstep), then joint_states."""
+        sec, nanosec = divmod(nanoseconds, 1_000_000_000)
+        stamp = self.message.header.stamp
+        stamp.sec, stamp.nanosec = sec, nanosec
+        if self._clock_publisher is not None:
+            self._clock.clock = stamp
+            self._clock_publisher.publish(self._clock_bytes.pack(sec, nanosec))
+        self._last = self._bytes.pack_joints(sec, nanosec, positions, velocities, efforts)
+        self._publisher.publish(self._last)
+
     def republish(self) -> None:
         """Publish the last sample again (lockstep: a sample left unanswered)."""
-        self._publisher.publish(self.message)
+        self._publisher.publish(self._last or self.message)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(self._clock)

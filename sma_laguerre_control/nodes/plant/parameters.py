@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..schema import Param, SHARED
 from ...hardware.link import BAUD, SUPPLY_VOLTAGE
 from ...safety import SafetyLimits
+from ...scenario.hands import HandRig
 from ...scenario.rigs import Rig
 
 GENERAL: tuple[Param, ...] = SHARED + (
@@ -87,7 +88,7 @@ PARAMS = GENERAL + SAFETY + SERIAL
 """Every parameter the plant declares at start (``environment`` follows once the rig is read)."""
 
 
-def environment(rig: Rig) -> tuple[Param, Param]:
+def environment(rig: Rig | HandRig) -> tuple[Param, Param]:
     """Return the disturbance inputs, declared once the rig is loaded: its values as defaults."""
     return (Param('ambient_temperature', rig.ambient.temperature,
                   'ambient temperature (default: the rig file)', -40.0, 80.0, unit='degC'),

@@ -16,6 +16,7 @@ from .realtime import Realtime
 from .state import PlantState
 from ..process import realtime_scheduling
 from ...core.model_rate import sample_stamp_ns
+from ...plant.hand import Hand
 from ...plant.sensor import Sensor
 from ...scenario.disturbances import DisturbanceSchedule
 
@@ -30,7 +31,9 @@ class Simulation:
                  schedule: DisturbanceSchedule | None) -> None:
         self.state = state
         self.lockstep = lockstep
-        self.rig = state.rig
+        rig = state.rig
+        assert not isinstance(rig, Hand)  # a hand is HandSimulation's
+        self.rig = rig
         self.sensor = sensor
         self.schedule = schedule
         self.wires = [getattr(self.rig, name) for name in state.wiring.wires]

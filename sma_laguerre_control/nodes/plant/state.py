@@ -16,6 +16,7 @@ from .commands import Commands
 from .output import SampleOutput
 from .wiring import Wiring
 from ..parameters import ParameterizedNode
+from ...plant.hand import Hand
 from ...plant.rigs import AntagonisticPair, SingleWire
 from ...safety import SafetyLayer
 
@@ -58,7 +59,7 @@ class Backend(Protocol):
 class PlantState:
     """The state of a plant's run, shared by the node, its time mode and its backend."""
 
-    def __init__(self, node: ParameterizedNode, rig: SingleWire | AntagonisticPair,
+    def __init__(self, node: ParameterizedNode, rig: SingleWire | AntagonisticPair | Hand,
                  wiring: Wiring, safety: SafetyLayer, commands: Commands,
                  output: SampleOutput) -> None:
         self.node = node
@@ -75,8 +76,9 @@ class PlantState:
         """Read per sample, so kept here (changeable: the node sets it)."""
         self.samples = 0
         """Samples so far (the index of the current one)."""
-        self.applied = 0.0
-        """The signed input applied over the last period, V (joint_states' effort)."""
+        self.applied: Any = 0.0
+        """The signed input applied over the last period, V (joint_states' effort); for a hand,
+        a list of one per joint."""
         self.started = 0.0
         """When the run started (``time.monotonic``), 0 before; for the achieved rate."""
         self.counts = Counts()

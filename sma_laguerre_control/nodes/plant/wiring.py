@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 from operator import attrgetter, itemgetter
 from typing import Any, NamedTuple
 
-from ...contract import COMMAND, VOLTAGE_LEFT, VOLTAGE_RIGHT
+from ...contract import COMMAND, VOLTAGE_LEFT, VOLTAGE_RIGHT, WIRE_VOLTAGES
 
 
 class Wiring(NamedTuple):
@@ -34,3 +34,13 @@ WIRING = {
                ('right temperature degC', attrgetter('right.temperature')))),
 }
 """Rig A takes voltage_command; rig B the split's voltage_left and voltage_right."""
+
+
+def hand_wiring(hand: Any) -> Wiring:
+    """
+    Return how a hand (``plant.Hand``) meets the graph: every wire on one wire_voltages.
+
+    The signed input and the diagnostic values of each joint are the hand backend's
+    (``nodes.plant.hand``); the joints' names are the hand's.
+    """
+    return Wiring((WIRE_VOLTAGES,), tuple(hand.wires), '', itemgetter(0), ())
