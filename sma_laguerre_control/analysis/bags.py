@@ -2,7 +2,9 @@
 Reading a rosbag2 bag (mcap or sqlite3) into the controller's signals, with rosbags (ROS-free).
 
 The topics and the weights layout are those of ``contract``; a re-published stamp counts
-once, a refused reference (out of band or not finite) is counted and left out.
+once, a refused reference (out of band or not finite) is counted and left out. ``read_bag``
+reads a bag of one joint (``BagSignals``), ``read_joints`` one of several (``HandSignals``:
+a ``BagSignals`` per joint); ``bag_joints`` tells them apart.
 """
 
 from __future__ import annotations
@@ -11,14 +13,16 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Any
+import struct
+from typing import Any, cast
 
 import numpy as np
 
 from ..contract import (
-    COMMAND, float64_data, float64_multiarray, joint_state_first, MEASUREMENT, nanoseconds,
-    REFERENCE, REFERENCE_STAMPED, SELF_SENSING, stamp_nanoseconds, TYPES, unpack_weights,
-    WEIGHTS, WEIGHTS_OFFSET)
+    COMMAND, float64_data, float64_multiarray, JOINT_COMMANDS, JOINT_REFERENCES,
+    joint_state_fields, joint_state_first, JOINTS_LABEL, MEASUREMENT, nanoseconds, REFERENCE,
+    REFERENCE_STAMPED, SELF_SENSING, stamp_nanoseconds, TYPES, unpack_weights, WEIGHT_LABEL,
+    WEIGHTS, WEIGHTS_OFFSET, WIRE_VOLTAGES)
 
 
 class BagError(ValueError):
@@ -214,6 +218,79 @@ def _read_mcap_file(path: Path, reader: Any, wanted: list, counts: dict[str, int
         seen.get(topic, 0) == count for topic, count in counts.items())
 
 
+def _read_series(path: Path, names: dict[str, str], expected: dict[str, str],
+                 row: Callable[[Any, str, str, bytes, int], Any]) -> tuple[
+                     dict[str, list], dict[str, int], dict[str, int], dict[str, str]]:
+    """
+    Read the wanted topics of a bag into rows; return (series, counts, unreadable, wrong type).
+
+    ``names`` maps each key to its topic (the key ``measurement`` is required), ``expected``
+    each key to its message type; ``row(reader, key, msgtype, raw, stamp)`` makes a message's
+    row, None for an unreadable one (counted per topic). What read_bag and read_joints share:
+    the bag opened (BagError for one missing, not closed, corrupt or without a measurement),
+    one .mcap file streamed in file order (``_read_mcap_file``), else rosbags' reader.
+    """
+    from rosbags.highlevel import AnyReader
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    try:
+        unclosed = _unclosed(path)
+    except OSError as error:
+        raise BagError(f'{path}: cannot read the bag ({error.strerror or error})') from None
+    if unclosed:
+        raise BagError(unclosed)
+    series: dict[str, list] = {key: [] for key in names}
+    unreadable: dict[str, int] = {}
+    wrong_type: dict[str, str] = {}
+    try:
+        with AnyReader([path]) as reader:
+            counts = {c.topic: c.msgcount for c in reader.connections}
+            key_of = {topic: key for key, topic in names.items()}
+            wanted = []
+            for c in reader.connections:
+                key = key_of.get(c.topic)
+                if key is None:
+                    continue
+                if c.msgtype == expected[key]:
+                    wanted.append(c)
+                else:
+                    wrong_type[key] = c.msgtype
+            if names['measurement'] not in {c.topic for c in wanted}:
+                if 'measurement' in wrong_type:
+                    raise BagError(f'{path}: the measurement topic {names["measurement"]} is '
+                                   f'{wrong_type["measurement"]}, not '
+                                   f'{expected["measurement"]}')
+                raise BagError(f'{path}: no measurement topic {names["measurement"]} '
+                               f'(topics: {", ".join(sorted(counts)) or "none"})')
+            by_topic = {c.topic: c for c in wanted}
+
+            def take(topic: str, stamp: int, raw: bytes) -> None:
+                key = key_of[topic]
+                made = row(reader, key, by_topic[topic].msgtype, raw, stamp)
+                if made is None:
+                    unreadable[topic] = unreadable.get(topic, 0) + 1
+                    return
+                series[key].append(made)
+
+            if not _read_mcap_file(path, reader, wanted, counts, take):
+                for each in series.values():  # (what the fast reader took, if anything)
+                    each.clear()
+                unreadable.clear()
+                for connection, stamp, raw in reader.messages(connections=wanted):
+                    take(connection.topic, stamp, raw)
+    except BagError:
+        raise
+    except Exception as error:  # noqa: B902 (rosbags raises several kinds for broken files)
+        hint = f'; `sma-reindex --force {path}` recovers what is readable' if path.is_dir() else ''
+        raise BagError(f'{path}: cannot read the bag ({type(error).__name__}: '
+                       f'{" ".join(str(error).split())}); it may be truncated or corrupt'
+                       f'{hint}') from None
+    if not series['measurement']:
+        raise BagError(f'{path}: the measurement topic {names["measurement"]} is empty'
+                       + (' (no message of it is readable)' if unreadable else ''))
+    return series, counts, unreadable, wrong_type
+
+
 def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREMENT,
              reference: str = REFERENCE, command: str = COMMAND, weights: str = WEIGHTS,
              reference_stamped: str = REFERENCE_STAMPED,
@@ -241,71 +318,17 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
         no measurement.
 
     """
-    from rosbags.highlevel import AnyReader
     path = Path(path)
-    if not path.exists():
-        raise BagError(f'{path}: no such bag')
-    try:
-        unclosed = _unclosed(path)
-    except OSError as error:
-        raise BagError(f'{path}: cannot read the bag ({error.strerror or error})') from None
-    if unclosed:
-        raise BagError(unclosed)
     names = {key: topic_name(namespace, name) for key, name in (
         ('measurement', measurement), ('reference', reference), ('command', command),
         ('weights', weights), ('reference_stamped', reference_stamped),
         ('self_sensing', self_sensing))}
-    series: dict[str, list] = {key: [] for key in names}
-    unreadable: dict[str, int] = {}
-    wrong_type: dict[str, str] = {}
-    try:
-        with AnyReader([path]) as reader:
-            counts = {c.topic: c.msgcount for c in reader.connections}
-            key_of = {topic: key for key, topic in names.items()}
-            wanted = []
-            for c in reader.connections:
-                key = key_of.get(c.topic)
-                if key is None:
-                    continue
-                if c.msgtype == EXPECTED_TYPES[key]:
-                    wanted.append(c)
-                else:
-                    wrong_type[key] = c.msgtype
-            if names['measurement'] not in {c.topic for c in wanted}:
-                if 'measurement' in wrong_type:
-                    raise BagError(f'{path}: the measurement topic {names["measurement"]} is '
-                                   f'{wrong_type["measurement"]}, not '
-                                   f'{EXPECTED_TYPES["measurement"]}')
-                raise BagError(f'{path}: no measurement topic {names["measurement"]} '
-                               f'(topics: {", ".join(sorted(counts)) or "none"})')
-            by_topic = {c.topic: c for c in wanted}
 
-            def take(topic: str, stamp: int, raw: bytes) -> None:
-                key = key_of[topic]
-                row = _fast_row(key, raw, stamp)
-                if row is None:
-                    row = _deserialised_row(reader, key, by_topic[topic].msgtype, raw, stamp)
-                    if row is None:
-                        unreadable[topic] = unreadable.get(topic, 0) + 1
-                        return
-                series[key].append(row)
+    def row(reader: Any, key: str, msgtype: str, raw: bytes, stamp: int) -> tuple | None:
+        made = _fast_row(key, raw, stamp)
+        return made if made is not None else _deserialised_row(reader, key, msgtype, raw, stamp)
 
-            if not _read_mcap_file(path, reader, wanted, counts, take):
-                for each in series.values():  # (what the fast reader took, if anything)
-                    each.clear()
-                unreadable.clear()
-                for connection, stamp, raw in reader.messages(connections=wanted):
-                    take(connection.topic, stamp, raw)
-    except BagError:
-        raise
-    except Exception as error:  # noqa: B902 (rosbags raises several kinds for broken files)
-        hint = f'; `sma-reindex --force {path}` recovers what is readable' if path.is_dir() else ''
-        raise BagError(f'{path}: cannot read the bag ({type(error).__name__}: '
-                       f'{" ".join(str(error).split())}); it may be truncated or corrupt'
-                       f'{hint}') from None
-    if not series['measurement']:
-        raise BagError(f'{path}: the measurement topic {names["measurement"]} is empty'
-                       + (' (no message of it is readable)' if unreadable else ''))
+    series, counts, unreadable, wrong_type = _read_series(path, names, EXPECTED_TYPES, row)
     duplicates: dict[str, int] = {}
 
     def unique(key: str, stamps: np.ndarray) -> np.ndarray:
@@ -384,30 +407,433 @@ def read_bag(path: str | Path, namespace: str = '', measurement: str = MEASUREME
                       duplicates, refused, unreadable, sensed)
 
 
-def write_csv(signals: BagSignals, path: str | Path) -> Path:
-    """
-    Write the bag's signals aligned per sample as CSV; return the path.
+HAND_EXPECTED_TYPES = {key: TYPES[topic] for key, topic in (
+    ('measurement', MEASUREMENT), ('commands', JOINT_COMMANDS), ('weights', WEIGHTS),
+    ('references', JOINT_REFERENCES), ('reference_stamped', REFERENCE_STAMPED),
+    ('wires', WIRE_VOLTAGES))}
+"""The message type of each signal read_joints reads (``contract.TYPES``)."""
 
-    Columns: ``time`` (s from the first sample), ``stamp`` (the sample's header stamp, s),
-    ``reference`` (m, in force at the sample; empty without one), ``output`` (m), ``applied``
-    (V, over the period before the sample), ``command`` (V, the last one received at or before
-    the sample's stamp; empty before the first), and ``c_0`` .. ``c_(N-1)`` (the weights
-    identified from that sample; empty where none was).
+
+@dataclass
+class HandSignals:
     """
-    import csv
-    out = Path(path)
+    The signals of a bag of several joints: one ``BagSignals`` per joint, on the same samples.
+
+    Each joint's ``BagSignals`` holds its output, applied input, reference, command and
+    weights, and its own ``refused_references``; ``topics``, ``missing``, ``duplicates`` and
+    ``unreadable`` are the bag's, the same in every joint's and here.
+    """
+
+    joints: dict[str, BagSignals]
+    """Each joint's signals by its name, in the order of joint_states' names."""
+    wire_time: np.ndarray | None
+    """Receive time of each wire_voltages message, s; None: no topic."""
+    wire_voltages: np.ndarray | None
+    """The W wire voltages of each message, shape (messages, W), V, in wire order (each
+    joint's wires in joint order); None: no topic."""
+    topics: dict[str, int]
+    """Message counts per topic in the bag."""
+    missing: list[str]
+    """Topics looked for and not found (or of another type: then named with it)."""
+    duplicates: dict[str, int] = field(default_factory=dict)
+    """Repeated stamps dropped per topic (the first message of each stamp is kept)."""
+    unreadable: dict[str, int] = field(default_factory=dict)
+    """Messages skipped per topic: they do not deserialise, or do not hold every joint."""
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Return the joints' names, in joint order."""
+        return tuple(self.joints)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Return the sample times (header stamps), s: every joint's."""
+        return next(iter(self.joints.values())).time
+
+    @property
+    def refused_references(self) -> dict[str, int]:
+        """Return the references refused per joint (not finite or out of range)."""
+        return {name: signals.refused_references for name, signals in self.joints.items()}
+
+
+_UINT32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+
+
+def _names_at(raw: bytes) -> int:
+    """Return the byte offset of the names of a little-endian CDR JointState (past frame_id)."""
+    return 4 + ((12 + _UINT32.unpack_from(raw, 12)[0] + 3) & ~3)
+
+
+def _names_block(raw: bytes) -> bytes | None:
+    """
+    Return the CDR bytes of a JointState's names (count, lengths, text), or None.
+
+    A sequence of strings delimits itself, so a message whose bytes at ``_names_at`` begin
+    with these holds the same names, with no string decoded. None for what
+    ``joint_state_fields`` does not read (big endian, damaged).
+    """
+    if joint_state_fields(raw) is None:
+        return None
+    start = _names_at(raw)
+    at = start  # the body offset past the count (the body starts at byte 4)
+    for _ in range(_UINT32.unpack_from(raw, start)[0]):
+        at = (at + 3) & ~3
+        at += 4 + _UINT32.unpack_from(raw, 4 + at)[0]
+    return raw[start:4 + at]
+
+
+class _JointRows:
+    """
+    Make read_joints' row of each message; keep the joints of joint_states and check them.
+
+    The first joint_states message with a position is deserialised: its names are the joints
+    (K), and the CDR bytes of its names the template the others are compared with, bytes to
+    bytes. A message whose names are those bytes is read raw (``joint_state_fields``: K
+    positions and efforts, one unpack each); any other is deserialised, and one that names
+    other joints stops the reading (BagError). reference_stamped and joint_references of the
+    K joints in order are read raw too; others (a subset, another order) deserialised, their
+    names kept for read_joints to match. Rows:
+
+    - measurement: (stamp ns, y_0 .. y_(K-1), u_0 .. u_(K-1)), efforts NaN if the message has
+      none;
+    - reference_stamped, references: (ns, names or None for the K joints in order, positions);
+      ns the header stamp (reference_stamped) or the receive time (references);
+    - commands, wires: (receive time s, values past data_offset);
+    - weights: (sample time s, stamped, weights): as read_bag's; the first readable message is
+      deserialised once more for its layout (``weights_layout``).
+
+    Receive times are read as the samples' stamps are (``_seconds``), so that a message
+    received at a sample's stamp is in force at that sample, to the bit.
+    """
+
+    def __init__(self, path: Path, topic: str) -> None:
+        self.path = path
+        self.topic = topic
+        self.names: tuple[str, ...] | None = None
+        self.block: bytes | None = None
+        self.values = struct.Struct('<0d')
+        self.nans: tuple[float, ...] = ()
+        self.weights_layout: tuple[list[tuple[str, int]], int] | None = None
+        """(label and size of each dimension, the number of weights) of the first message."""
+
+    def __call__(self, reader: Any, key: str, msgtype: str, raw: bytes,
+                 stamp: int) -> tuple | None:
+        """Return the row of one message; None if it is unreadable."""
+        if key == 'measurement':
+            return self._measurement(reader, msgtype, raw)
+        if key in ('reference_stamped', 'references'):
+            return self._reference(reader, key, msgtype, raw, stamp)
+        return self._array(reader, key, msgtype, raw, stamp)
+
+    def _raw(self, raw: bytes) -> tuple[tuple[int, int, int], tuple[int, int, int]] | None:
+        """Return the fields of a message that names the K joints in order, else None."""
+        if self.block is None:
+            return None
+        fields = joint_state_fields(raw)
+        if fields is None or fields[1][0] != len(self.nans):
+            return None
+        at = _names_at(raw)
+        return fields if raw[at:at + len(self.block)] == self.block else None
+
+    def _measurement(self, reader: Any, msgtype: str, raw: bytes) -> tuple | None:
+        fields = self._raw(raw)
+        if fields is not None and fields[1][2] in (0, len(self.nans)):
+            (at_position, _, at_effort), (_, _, efforts) = fields
+            sec, nanosec = _STAMP.unpack_from(raw, 4)
+            return (nanoseconds(sec, nanosec), *self.values.unpack_from(raw, at_position),
+                    *(self.values.unpack_from(raw, at_effort) if efforts else self.nans))
+        try:
+            m: Any = reader.deserialize(raw, msgtype)
+            names = tuple(str(name) for name in m.name)
+            position = [float(x) for x in m.position]
+            effort = [float(x) for x in m.effort]
+            ns = stamp_nanoseconds(m.header.stamp)
+        except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
+            return None
+        if self.names is None:
+            if not position or len(position) != len(names):
+                return None  # no position, or not one per name: no joints to take
+            self.names = names
+            self.values = struct.Struct(f'<{len(names)}d')
+            self.nans = (math.nan,) * len(names)
+        elif names != self.names:
+            raise BagError(
+                f'{self.path}: the joints of {self.topic} change within the bag: '
+                f'{", ".join(self.names)}, then {", ".join(names) or "none"} (stamp '
+                f'{ns * 1e-9:.3f} s); analyze reads a bag of one set of joints')
+        if self.block is None:
+            self.block = _names_block(raw)
+        if len(position) != len(names) or len(effort) not in (0, len(names)):
+            return None
+        return (ns, *position, *(effort or self.nans))
+
+    def _reference(self, reader: Any, key: str, msgtype: str, raw: bytes,
+                   stamp: int) -> tuple | None:
+        fields = self._raw(raw)
+        if fields is not None:
+            if key == 'reference_stamped':
+                sec, nanosec = _STAMP.unpack_from(raw, 4)
+                stamp = nanoseconds(sec, nanosec)
+            return stamp, None, self.values.unpack_from(raw, fields[0][0])
+        try:
+            m: Any = reader.deserialize(raw, msgtype)
+            names = tuple(str(name) for name in m.name)
+            position = tuple(float(x) for x in m.position)
+            if key == 'reference_stamped':
+                stamp = stamp_nanoseconds(m.header.stamp)
+        except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
+            return None
+        if not position or len(position) != len(names):
+            return None
+        return stamp, names, position
+
+    def _array(self, reader: Any, key: str, msgtype: str, raw: bytes,
+               stamp: int) -> tuple | None:
+        array = float64_multiarray(raw)
+        dims: list[tuple[str, int]] = []
+        if array is None or (key == 'weights' and self.weights_layout is None):
+            try:
+                m: Any = reader.deserialize(raw, msgtype)
+                array = m.layout.data_offset, tuple(float(x) for x in m.data)
+                if key == 'weights':
+                    dims = [(str(d.label), int(d.size)) for d in m.layout.dim]
+            except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
+                return None
+        offset, values = array
+        received = (stamp // 1_000_000_000) + (stamp % 1_000_000_000) * 1e-9  # as _seconds
+        if key != 'weights':
+            return received, values[offset:]
+        time, weights = unpack_weights(offset, values)
+        if self.weights_layout is None:
+            self.weights_layout = dims, len(weights)
+        stamped = offset >= WEIGHTS_OFFSET
+        return (time if stamped else received), stamped, tuple(weights)
+
+
+def _joint_references(rows: list, joints: tuple[str, ...]) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray]:
+    """Return (ns, set points (M, K), given (M, K)) of read_joints' reference rows."""
+    ns = np.fromiter((row[0] for row in rows), dtype=np.int64, count=len(rows))
+    values = np.full((len(rows), len(joints)), math.nan)
+    given = np.zeros(values.shape, dtype=bool)
+    ordered = np.fromiter((row[1] is None for row in rows), dtype=bool, count=len(rows))
+    if ordered.any():
+        values[ordered] = np.array([row[2] for row in rows if row[1] is None], dtype=float)
+        given[ordered] = True
+    index = {name: k for k, name in enumerate(joints)}
+    for i in np.flatnonzero(~ordered):  # a subset or another order: by name (few)
+        for name, value in zip(rows[i][1], rows[i][2]):
+            if name in index:
+                values[i, index[name]] = value
+                given[i, index[name]] = True
+    return ns, values, given
+
+
+def _weights_layout(path: Path, topic: str, measurement: str, joints: int,
+                    layout: tuple[list[tuple[str, int]], int]) -> int:
+    """
+    Return N, the weights per joint, from the first weights message's layout; else BagError.
+
+    ``contract.weights_dimensions``: dims ``joints`` (K) then ``laguerre_weight`` (N), K N
+    weights (one joint: the one ``laguerre_weight`` dimension); a message without dims is
+    taken if its weights split evenly over the joints.
+    """
+    dims, count = layout
+    order = count // joints if joints else 0
+    if dims:
+        wanted = [(WEIGHT_LABEL, order)] if joints == 1 else [(JOINTS_LABEL, joints),
+                                                              (WEIGHT_LABEL, order)]
+        good = dims == wanted and count == joints * order and order > 0
+        what = 'dims ' + ', '.join(f'{label or "(no label)"} {size}' for label, size in dims)
+    else:
+        good = order > 0 and count == joints * order
+        what = 'no dims'
+    if not good:
+        raise BagError(f'{path}: the weights layout of {topic} ({what}; {count} weights) does '
+                       f'not match the {joints} joints of {measurement}')
+    return order
+
+
+def read_joints(path: str | Path, namespace: str = '', measurement: str = MEASUREMENT,
+                commands: str = JOINT_COMMANDS, weights: str = WEIGHTS,
+                references: str = JOINT_REFERENCES, reference_stamped: str = REFERENCE_STAMPED,
+                wire_voltages: str = WIRE_VOLTAGES,
+                reference_range: tuple[float, float] = REFERENCE_RANGE) -> HandSignals:
+    """
+    Read a bag of several joints (``contract``, the second table): one BagSignals per joint.
+
+    The joints are the names of joint_states (its first message with a position). Per joint:
+    the output and applied input (position[k], effort[k]), the reference (from
+    reference_stamped where the bag has one for the joint, else from joint_references by
+    receive time: each message sets the joints it names, the others keep theirs), the command
+    (joint_commands[k] by receive time) and the weights (C_k of laguerre_weights); the wire
+    voltages for the hand. Repeated stamps count once, refused references (not finite, outside
+    ``reference_range``) are counted per joint and left out, damaged messages are counted, all
+    as read_bag does.
+
+    Raises
+    ------
+    BagError
+        As read_bag; and if joint_states names other joints within the bag, if joint_commands
+        holds no message of K commands, or if the weights layout does not match the joints.
+
+    """
+    path = Path(path)
+    names = {key: topic_name(namespace, name) for key, name in (
+        ('measurement', measurement), ('commands', commands), ('weights', weights),
+        ('references', references), ('reference_stamped', reference_stamped),
+        ('wires', wire_voltages))}
+    rows = _JointRows(path, names['measurement'])
+    series, counts, unreadable, wrong_type = _read_series(path, names, HAND_EXPECTED_TYPES,
+                                                          rows)
+    joints = cast(tuple[str, ...], rows.names)  # a measurement row was made: the names are known
+    count = len(joints)
+    duplicates: dict[str, int] = {}
+
+    def unique(key: str, stamps: np.ndarray) -> np.ndarray:
+        keep = _first_of_each(stamps)
+        if keep.size < stamps.size:
+            duplicates[names[key]] = int(stamps.size - keep.size)
+        return keep
+
+    def drop(key: str, bad: int) -> None:
+        if bad:
+            unreadable[names[key]] = unreadable.get(names[key], 0) + bad
+
+    measured = series['measurement']
+    ns = np.fromiter((row[0] for row in measured), dtype=np.int64, count=len(measured))
+    values = np.array([row[1:] for row in measured], dtype=float).reshape(len(measured),
+                                                                          2 * count)
+    keep = unique('measurement', ns)
+    ns, values = ns[keep], values[keep]
+    order = np.argsort(ns, kind='stable')
+    time = _seconds(ns[order])
+    output, applied = values[order, :count], values[order, count:]
+    low, high = reference_range
+    refused = [0] * count
+    stamped = received = None
+    if series['reference_stamped']:
+        stamped_ns, stamped_values, stamped_given = _joint_references(
+            series['reference_stamped'], joints)
+        keep = unique('reference_stamped', stamped_ns)
+        stamped = _seconds(stamped_ns[keep]), stamped_values[keep], stamped_given[keep]
+    if series['references']:
+        received_ns, received_values, received_given = _joint_references(
+            series['references'], joints)
+        received = _seconds(received_ns), received_values, received_given
+    reference: list[np.ndarray | None] = []
+    for k in range(count):
+        ref = None
+        for source, margin in ((stamped, 1e-6), (received, 0.0)):
+            if source is None or ref is not None:
+                continue
+            at, value = source[0][source[2][:, k]], source[1][source[2][:, k], k]
+            good = np.isfinite(value) & (value >= low) & (value <= high)
+            refused[k] += int(np.count_nonzero(~good))
+            at, value = at[good], value[good]
+            if at.size:
+                by_time = np.argsort(at, kind='stable')
+                # stamped: sample times, matched within a microsecond; received: the last one
+                # received by the sample (before the first: the first value)
+                index = np.searchsorted(at[by_time], time + margin, side='right') - 1
+                ref = value[by_time][np.clip(index, 0, None)]
+        reference.append(ref)
+    cmd_t = cmd = None
+    if series['commands']:
+        taken = [row for row in series['commands'] if len(row[1]) == count]
+        if not taken:
+            raise BagError(f'{path}: {names["commands"]} holds {len(series["commands"][0][1])} '
+                           f'commands a message, not one per joint ({count} joints in '
+                           f'{names["measurement"]})')
+        drop('commands', len(series['commands']) - len(taken))
+        cmd_t = np.array([row[0] for row in taken], dtype=float)
+        cmd = np.array([row[1] for row in taken], dtype=float)
+    w_t = w = None
+    per_joint = 0
+    if series['weights']:
+        # set with the first weights row
+        layout = cast(tuple[list[tuple[str, int]], int], rows.weights_layout)
+        per_joint = _weights_layout(path, names['weights'], names['measurement'], count,
+                                    layout)
+        taken = [row for row in series['weights'] if len(row[2]) == layout[1]]
+        drop('weights', len(series['weights']) - len(taken))
+        w_all = np.array([(row[0], *row[2]) for row in taken], dtype=float)
+        is_stamped = np.array([row[1] for row in taken], dtype=bool)
+        keep = np.flatnonzero(~is_stamped)  # stamped by receipt: no repeats to find
+        if is_stamped.any():  # repeats: the same sample time (data[0]) more than once
+            keep = np.sort(np.concatenate([keep, np.flatnonzero(is_stamped)[
+                unique('weights', w_all[is_stamped, 0])]]))
+        w_t, w = w_all[keep, 0], w_all[keep, 1:]
+    wire_t = wire = None
+    if series['wires']:
+        widths = [len(row[1]) for row in series['wires']]
+        width = max(set(widths), key=widths.count)  # the most common: others are damaged
+        taken = [row for row in series['wires'] if len(row[1]) == width]
+        drop('wires', len(series['wires']) - len(taken))
+        wire_t = np.array([row[0] for row in taken], dtype=float)
+        wire = np.array([row[1] for row in taken], dtype=float).reshape(len(taken), width)
+
+    def named(key: str) -> str:
+        return names[key] + (f' ({wrong_type[key]}, not {HAND_EXPECTED_TYPES[key]})'
+                             if key in wrong_type else '')
+
+    missing = [named(key) for key in ('commands', 'weights', 'wires') if not series[key]]
+    if not series['references'] and not series['reference_stamped']:
+        missing.insert(0, named('references'))
+    signals = {}
+    for k, name in enumerate(joints):
+        signals[name] = BagSignals(
+            time, output[:, k].copy(), applied[:, k].copy(), reference[k], cmd_t,
+            None if cmd is None else cmd[:, k].copy(), w_t,
+            None if w is None else w[:, k * per_joint:(k + 1) * per_joint].copy(), counts,
+            missing, duplicates, refused[k], unreadable)
+    return HandSignals(signals, wire_t, wire, counts, missing, duplicates, unreadable)
+
+
+def bag_joints(path: str | Path, namespace: str = '',
+               measurement: str = MEASUREMENT) -> tuple[tuple[str, ...], frozenset[str]]:
+    """
+    Return the joints of a bag's first joint_states message with a position, and its topics.
+
+    The first message with a position per name; what ``analyze`` looks at to choose read_bag
+    (one joint) or read_joints (several). No joints when none of the first hundred messages
+    reads; no joints and no topics for a bag that does not open (read_bag then says why).
+    """
+    from rosbags.highlevel import AnyReader
+    topic = topic_name(namespace, measurement)
+    try:
+        with AnyReader([Path(path)]) as reader:
+            topics = frozenset(c.topic for c in reader.connections)
+            wanted = [c for c in reader.connections
+                      if c.topic == topic and c.msgtype == EXPECTED_TYPES['measurement']]
+            for tries, (connection, _, raw) in enumerate(reader.messages(connections=wanted)):
+                if tries == 100:
+                    break
+                try:
+                    m: Any = reader.deserialize(raw, connection.msgtype)
+                except Exception:  # noqa: B902 (damaged data: rosbags raises many kinds)
+                    continue
+                if len(m.position) and len(m.position) == len(m.name):
+                    return tuple(str(name) for name in m.name), topics
+            return (), topics
+    except Exception:  # noqa: B902 (a bag that does not open: read_bag says why)
+        return (), frozenset()
+
+
+def _csv_columns(signals: BagSignals, prefix: str = '') -> list[tuple[str, np.ndarray]]:
+    """Return write_csv's columns of one joint past time and stamp, names after a prefix."""
     time = signals.time
     n = time.size
     columns: list[tuple[str, np.ndarray]] = [
-        ('time', time - time[0] if n else time), ('stamp', time),
-        ('reference', signals.reference if signals.reference is not None
+        (f'{prefix}reference', signals.reference if signals.reference is not None
          else np.full(n, np.nan)),
-        ('output', signals.output), ('applied', signals.applied)]
+        (f'{prefix}output', signals.output), (f'{prefix}applied', signals.applied)]
     command = np.full(n, np.nan)
     if signals.command is not None and signals.command_time is not None and n:
         index = np.searchsorted(signals.command_time, time, side='right') - 1
         command[index >= 0] = signals.command[index[index >= 0]]
-    columns.append(('command', command))
+    columns.append((f'{prefix}command', command))
     if signals.weights is not None and signals.weights_time is not None:
         stamps = np.round(signals.weights_time * 1e9).astype(np.int64)
         wanted = np.round(time * 1e9).astype(np.int64)
@@ -418,10 +844,63 @@ def write_csv(signals: BagSignals, path: str | Path) -> Path:
         for i in range(signals.weights.shape[1]):
             column = np.full(n, np.nan)
             column[found] = signals.weights[index[found], i]
-            columns.append((f'c_{i}', column))
+            columns.append((f'{prefix}c_{i}', column))
+    return columns
+
+
+CSV_ROWS = 10_000
+"""Rows formatted at a time by the CSV writer (a bound on the text held)."""
+
+
+def _write_columns(path: str | Path, columns: list[tuple[str, np.ndarray]]) -> Path:
+    """
+    Write columns as CSV: a header, one row per sample, ``repr`` of each finite value.
+
+    Empty where a value is not finite. What ``csv.writer`` writes for these rows (numbers need
+    no quoting), formatted a block of rows at a time with one join per row.
+    """
+    import csv
+    out = Path(path)
+    values = [np.asarray(column, dtype=float) for _, column in columns]
+    rows = values[0].size if values else 0
     with out.open('w', newline='') as handle:
-        writer = csv.writer(handle)
-        writer.writerow([name for name, _ in columns])
-        for row in zip(*(values for _, values in columns)):
-            writer.writerow(['' if not np.isfinite(v) else repr(float(v)) for v in row])
+        csv.writer(handle).writerow([name for name, _ in columns])
+        for start in range(0, rows, CSV_ROWS):
+            texts = []
+            for column in values:
+                block = column[start:start + CSV_ROWS]
+                texts.append([repr(v) if good else '' for v, good in
+                              zip(block.tolist(), np.isfinite(block).tolist())])
+            handle.writelines(','.join(row) + '\r\n' for row in zip(*texts))
     return out
+
+
+def write_csv(signals: BagSignals, path: str | Path) -> Path:
+    """
+    Write the bag's signals aligned per sample as CSV; return the path.
+
+    Columns: ``time`` (s from the first sample), ``stamp`` (the sample's header stamp, s),
+    ``reference`` (m, in force at the sample; empty without one), ``output`` (m), ``applied``
+    (V, over the period before the sample), ``command`` (V, the last one received at or before
+    the sample's stamp; empty before the first), and ``c_0`` .. ``c_(N-1)`` (the weights
+    identified from that sample; empty where none was).
+    """
+    time = signals.time
+    return _write_columns(path, [('time', time - time[0] if time.size else time),
+                                 ('stamp', time), *_csv_columns(signals)])
+
+
+def write_joints_csv(hand: HandSignals, path: str | Path,
+                     joints: tuple[str, ...] | None = None) -> Path:
+    """
+    Write a bag of several joints aligned per sample as CSV; return the path.
+
+    ``time`` and ``stamp``, then each joint's columns of ``write_csv`` named after it
+    (``<joint>_reference``, ``<joint>_output``, ``<joint>_applied``, ``<joint>_command``,
+    ``<joint>_c_0`` ..), joint after joint, for ``joints`` (default: all, in joint order).
+    """
+    time = hand.time
+    columns = [('time', time - time[0] if time.size else time), ('stamp', time)]
+    for name in joints or hand.names:
+        columns += _csv_columns(hand.joints[name], f'{name}_')
+    return _write_columns(path, columns)

@@ -279,6 +279,68 @@ def electrical_energy(time: np.ndarray, applied: np.ndarray, resistance: float,
                   skipped=int(np.count_nonzero(~good)))
 
 
+@dataclass(frozen=True)
+class WireEnergy:
+    """The electrical energy of the wires of several joints, from their voltages (J)."""
+
+    joules: float
+    """Energy drawn by every wire over the run, J."""
+    per_wire: tuple[float, ...]
+    """Each wire's, J, in wire order."""
+    resistance_ohm: tuple[float, ...]
+    """The circuit resistance of each wire used for V^2 / R, ohm."""
+    covered_s: float
+    """The time of the run the voltages cover, s: from the first message (or the first
+    sample) to the last sample."""
+    skipped: int
+    """Wire periods left out: their voltage is not finite."""
+
+    def as_dict(self) -> dict:
+        """Return the JSON form."""
+        return {'joules': self.joules, 'per_wire': list(self.per_wire),
+                'resistance_ohm': list(self.resistance_ohm), 'covered_s': self.covered_s,
+                'skipped': self.skipped}
+
+
+def wire_energy(time: np.ndarray, wire_time: np.ndarray, voltages: np.ndarray,
+                resistance: float | np.ndarray) -> WireEnergy:
+    """
+    Return the energy sum over the wires of the integral of V_w^2 / R_w over the run, J.
+
+    ``voltages`` (messages, W) are the wire voltages (wire_voltages) by receive time
+    ``wire_time``: each message's hold from its receipt until the next one's, the last until
+    the run's last sample. The run is ``time[0]`` .. ``time[-1]`` (the samples' span, as in
+    ``electrical_energy``); before the first message no voltage is known and nothing is
+    counted. ``resistance``: one circuit resistance for every wire, or one per wire (ohm). A
+    voltage that is not finite leaves that wire's period out (counted in ``skipped``).
+    """
+    time = np.asarray(time, dtype=float)
+    wire_time = np.asarray(wire_time, dtype=float)
+    voltages = np.asarray(voltages, dtype=float)
+    if time.size < 2:
+        raise ValueError('the run needs 2 samples or more')
+    if voltages.ndim != 2 or voltages.shape[0] != wire_time.size:
+        raise ValueError('voltages must be (messages, wires), one row per wire_time')
+    wires = voltages.shape[1]
+    circuit = np.broadcast_to(np.asarray(resistance, dtype=float), (wires,))
+    if not np.all(np.isfinite(circuit) & (circuit > 0.0)):
+        raise ValueError(f'the resistances must be finite and > 0 ohm, got {resistance!r}')
+    order = np.argsort(wire_time, kind='stable')
+    start, end = float(time[0]), float(time[-1])
+    edges = np.clip(np.append(wire_time[order], end), start, end)
+    held = np.diff(edges)  # each message's time within the run
+    v = voltages[order]
+    good = np.isfinite(v)
+    power = np.where(good, np.square(np.where(good, v, 0.0)), 0.0) / circuit
+    per_wire = held @ power if wire_time.size else np.zeros(wires)
+    skipped = int(np.count_nonzero(~good & (held > 0.0)[:, None]))
+    covered = end - float(edges[0]) if wire_time.size else 0.0
+    return WireEnergy(joules=float(np.sum(per_wire)),
+                      per_wire=tuple(float(e) for e in per_wire),
+                      resistance_ohm=tuple(float(r) for r in circuit), covered_s=covered,
+                      skipped=skipped)
+
+
 def means(rows: list[Step]) -> Means:
     """Return MO, MST (over settled steps), MSSE and MOS."""
     settled = [r.settling_time_s for r in rows if r.settling_time_s is not None]

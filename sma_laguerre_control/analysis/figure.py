@@ -2,7 +2,8 @@
 One figure of a whole run (``analyze --figure``, ``make demo``): stacked panels on one time axis.
 
 Output and reference (mm), the command (V) with the voltage limits, the identified Laguerre
-weights, and the sign condition (45) over time. ROS-free, and free of the core too: the sign
+weights, and the sign condition (45) over time (``overview``); for several joints, a row of
+panels per joint (``overview_joints``). ROS-free, and free of the core too: the sign
 margins come computed (``SignMargins``, from ``core.loop.sign_shares``: ``analyze`` and the
 ``sweep`` report make them). matplotlib is imported when a figure is drawn.
 """
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bags import BagSignals
+from .bags import BagSignals, HandSignals
 
 POINTS = 20000
 """Points drawn per curve at most: longer signals are decimated (every k-th sample)."""
@@ -130,6 +131,74 @@ def overview(signals: BagSignals, path: str | Path, limits: tuple[float, float],
         condition.set(title='sign condition (45)')
     condition.set(xlabel='time (s)')
     for axis in axes:
+        axis.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(out, dpi=100)
+    plt.close(figure)
+    return out
+
+
+def overview_joints(hand: HandSignals, path: str | Path, limits: tuple[float, float],
+                    joints: tuple[str, ...] | None = None, title: str = '') -> Path:
+    """
+    Write the whole-run figure of a bag of several joints as a PNG; return its path.
+
+    One row per joint (``joints``, default all, in joint order), three panels on one time axis
+    from the run's first sample: output and reference (mm); the command (joint_commands, else
+    the applied effort) with ``limits`` dashed; the identified weights. The sign condition,
+    which needs each joint's model, is left out: ``overview`` of a joint's signals draws it.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    out = Path(path)
+    names = joints or hand.names
+    t0 = hand.time[0]
+    figure, axes = plt.subplots(len(names), 3, figsize=(15, 0.6 + 2.3 * len(names)),
+                                sharex=True, squeeze=False)
+    if title:
+        figure.suptitle(title)
+    s = _stride(hand.time.size)
+    t = hand.time[::s] - t0
+    for row, name in zip(axes, names):
+        signals = hand.joints[name]
+        tracking, command, weights = row
+        if signals.reference is not None:
+            tracking.plot(t, signals.reference[::s] * 1e3, lw=1.0, color='C1', label='reference')
+        else:
+            tracking.text(0.5, 0.9, 'no reference', ha='center', va='top',
+                          transform=tracking.transAxes)
+        tracking.plot(t, signals.output[::s] * 1e3, lw=0.8, color='C0', label='output')
+        tracking.set(ylabel=f'{name}\n(mm)')
+        if signals.command is not None and signals.command_time is not None:
+            cs = _stride(signals.command.size)
+            command.plot(signals.command_time[::cs] - t0, signals.command[::cs], lw=0.4,
+                         color='C2', label='joint_commands')
+        else:
+            command.plot(t, signals.applied[::s], lw=0.4, color='C2', label='applied (effort)')
+        for limit in limits:
+            command.axhline(limit, color='k', ls='--', lw=0.8)
+        command.set(ylabel='V')
+        if signals.weights is not None and signals.weights_time is not None:
+            ws = _stride(signals.weights.shape[0])
+            for i in range(signals.weights.shape[1]):
+                weights.plot(signals.weights_time[::ws] - t0, signals.weights[::ws, i], lw=0.7,
+                             label=f'c{i}')
+        else:
+            weights.text(0.5, 0.5, 'no laguerre_weights in the bag', ha='center',
+                         va='center', transform=weights.transAxes)
+        weights.set(ylabel='weight')
+    first = axes[0]
+    first[0].set_title('output and reference')
+    first[1].set_title(f'command, limits {limits[0]:g} and {limits[1]:g} V (dashed)')
+    first[2].set_title('identified Laguerre weights')
+    first[0].legend(loc='upper right')
+    first[1].legend(loc='upper right')
+    if first[2].get_legend_handles_labels()[0]:
+        first[2].legend(ncol=5, loc='upper right', fontsize='small')
+    for axis in axes[-1]:
+        axis.set(xlabel='time (s)')
+    for axis in axes.flat:
         axis.grid(alpha=0.3)
     figure.tight_layout()
     figure.savefig(out, dpi=100)

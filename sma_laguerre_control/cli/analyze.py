@@ -10,6 +10,16 @@ FILE`` one PNG of the whole run (output and reference, command and limits, weigh
 condition 45 over time). A bag without some topics is analysed as far as it goes, and the
 missing topics are named.
 
+A bag of several joints (joint_states with several names; docs/analysis.md, "Several
+joints") is analysed per joint, each under its name, then as a hand: every joint's steps
+together and the worst joint of each criterion. ``--joint NAME`` (repeatable) keeps those
+joints; ``--json`` holds each joint's criteria and the hand's, ``--csv`` a column per joint
+and signal, ``--figure`` a row of panels per joint (output and reference, command, weights),
+``--plots`` one folder per joint. The energy is that of the wires in wire_voltages (each
+wire V^2 / R, R of ``--rig`` for every wire: no hand rig file is read), else of each
+joint's applied effort. Refused with exit code 2: no reference for any joint analysed,
+joints that change within the bag, a weights or commands layout of other joints.
+
 Off the happy path, one line on stderr names the problem and the exit code is 2: a bag that
 cannot be read (missing, truncated, corrupt, another package's topics), no measurement, fewer
 than two samples, no reference (the summary and any plots are still written), bad arguments.
@@ -73,6 +83,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--command-topic', default=contract.COMMAND)
     parser.add_argument('--weights-topic', default=contract.WEIGHTS)
     parser.add_argument('--reference-stamped-topic', default=contract.REFERENCE_STAMPED)
+    parser.add_argument('--joint-commands-topic', default=contract.JOINT_COMMANDS)
+    parser.add_argument('--joint-references-topic', default=contract.JOINT_REFERENCES)
+    parser.add_argument('--wire-voltages-topic', default=contract.WIRE_VOLTAGES)
+    parser.add_argument('--joint', action='append', dest='joints', metavar='NAME',
+                        help='analyse this joint only (repeatable; default: every joint of '
+                             'the bag)')
     parser.add_argument('--smoothing', type=cli.non_negative, default=0.05, metavar='S',
                         help='centred moving average on y, s (default: %(default)s)')
     parser.add_argument('--band', type=cli.positive, default=0.05,
@@ -107,10 +123,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
     parser.add_argument('--figure', type=Path, metavar='FILE',
                         help='write one PNG of the whole run: output and reference, command and '
-                             'limits, weights, sign condition (45)')
+                             'limits, weights, sign condition (45); for several joints a row '
+                             'per joint without the sign condition')
     parser.add_argument('--csv', type=Path, metavar='FILE',
                         help='write the signals aligned per sample (time from the first '
-                             'sample, stamp, reference, output, applied, command, weights)')
+                             'sample, stamp, reference, output, applied, command, weights; '
+                             'for several joints, those of each joint after its name)')
     args = parser.parse_args(argv)
     for name in ('reference_range', 'limits'):
         pair = getattr(args, name)
@@ -237,6 +255,249 @@ def plot(signals: analysis.BagSignals, error: np.ndarray | None, folder: Path) -
     return written
 
 
+def several_joints(args: argparse.Namespace, names: tuple[str, ...],
+                   topics: frozenset[str]) -> bool:
+    """
+    Return whether a bag is one of several joints (read_joints), not of one (read_bag).
+
+    Several names in joint_states; or one, with the topics of several joints (joint_commands,
+    joint_references, wire_voltages) and none of one joint's (reference, voltage_command).
+    """
+    if len(names) > 1:
+        return True
+    resolved = {analysis.topic_name(args.namespace, name) for name in (
+        args.joint_commands_topic, args.joint_references_topic, args.wire_voltages_topic)}
+    single = {analysis.topic_name(args.namespace, name) for name in (
+        args.reference_topic, args.command_topic)}
+    return bool(topics & resolved) and not topics & single
+
+
+def counted(count: int, noun: str) -> str:
+    """Return a count with its noun, plural but for one."""
+    return f'{count} {noun}' + ('' if count == 1 else 's')
+
+
+def folder_name(joint: str) -> str:
+    """Return a joint's name as a folder name (``--plots``): other characters as _."""
+    return ''.join(c if c.isalnum() or c in '-_.' else '_' for c in joint).strip('.') or '_'
+
+
+def model_checks(args: argparse.Namespace, signals: analysis.BagSignals,
+                 with_sign: bool) -> tuple[np.ndarray | None, analysis.SignMargins | None]:
+    """Return the identification error and (``with_sign``) the sign condition of weights."""
+    error = sign = None
+    if signals.weights is not None and signals.time.size >= 2:
+        dt = float(np.median(np.diff(signals.time)))
+        try:
+            settings = model_settings(args, signals.weights.shape[1])
+            error = identification_error(signals, settings, dt)
+        except (ValueError, ArithmeticError) as reason:
+            print(f'analyze: no identification error: {one_line(reason)}', file=sys.stderr)
+        if with_sign:
+            try:
+                sign = sign_margins(signals, model_settings(args, signals.weights.shape[1]), dt)
+            except (ValueError, ArithmeticError) as reason:
+                print(f'analyze: no sign condition: {one_line(reason)}', file=sys.stderr)
+    if error is not None and np.isfinite(error).any():
+        print(f'identification error: mean {np.nanmean(error):.3e} m, '
+              f'variance {np.nanvar(error):.3e} m^2')
+    return error, sign
+
+
+def criteria(args: argparse.Namespace, signals: analysis.BagSignals, low: float,
+             high: float) -> tuple[dict[str, Any], list[analysis.Step], analysis.WholeRun]:
+    """Print the steps, the means, the chatter and the whole run of signals with a reference."""
+    reference = cast(np.ndarray, signals.reference)  # the caller checked
+    time = signals.time - signals.time[0]  # s from the run's first sample (a realtime
+    # bag's stamps are wall-clock time)
+    rows = analysis.steps(time, reference, signals.output, args.band, args.smoothing)
+    print(analysis.table(rows))
+    chatter = analysis.chatter(time, reference, signals.applied, low, high)
+    print(f'chatter: {chatter.switches_per_second:.1f} switches between {low:g} and '
+          f'{high:g} V per second, command std {chatter.command_std:.3f} V in the second '
+          f'halves of the steps, {100 * chatter.at_limit_share:.1f} % of the samples at a '
+          'limit')
+    whole = analysis.whole_run(time, reference, signals.output, signals.applied, low, high)
+    print(f'whole run: RMS error {1e3 * whole.rms_error_m:.4f} mm, peak '
+          f'{1e3 * whole.peak_error_m:.4f} mm, IAE {1e3 * whole.iae_m_s:.4f} mm s, '
+          f'{100 * whole.saturated_share:.1f} % of the samples saturated')
+    result = {'steps': [r.as_dict() for r in rows], 'mean': analysis.means(rows).as_dict(),
+              'chatter': chatter.as_dict(), 'whole_run': whole.as_dict()}
+    return result, rows, whole
+
+
+def worst_joints(means: dict[str, analysis.Means],
+                 wholes: dict[str, analysis.WholeRun]) -> dict[str, dict[str, Any]]:
+    """
+    Return the worst joint of each mean criterion and of the RMS error, with its value.
+
+    The largest; a joint none of whose steps settled (MST NaN) is the worst for MST.
+    """
+    worst: dict[str, dict[str, Any]] = {}
+    for key in ('MO', 'MST', 'MSSE', 'MOS'):
+        values = {name: float(getattr(m, key)) for name, m in means.items()}
+        name = max(values, key=lambda n: values[n] if np.isfinite(values[n]) else np.inf)
+        worst[key] = {'joint': name, 'value': values[name]}
+    name = max(wholes, key=lambda n: wholes[n].rms_error_m)
+    worst['rms_error_m'] = {'joint': name, 'value': wholes[name].rms_error_m}
+    return worst
+
+
+def hand_energy(hand: analysis.HandSignals, joints: tuple[str, ...],
+                rig: Rig) -> dict[str, Any] | None:
+    """
+    Print the hand's electrical energy and that of each joint analysed; return its JSON form.
+
+    The total is every joint's, whatever ``--joint``; None: no energy. From wire_voltages where
+    the bag has it (``analysis.wire_energy``: each wire's V^2 / R over the periods its voltage
+    holds), a joint's that of its wires (its share of them in wire order); else from each
+    joint's applied effort (``analysis.electrical_energy``), which counts one wire of a joint
+    at a time. R: the circuit resistance of ``--rig``, for every wire.
+    """
+    circuit, lead = resistances(rig)
+    how = (f'V^2 / R, R = {circuit:g} ohm for every wire ({rig.name}: the cold wire '
+           f'{circuit - lead:g} plus {lead:g} of leads; no hand rig file is read)')
+    count = len(hand.names)
+    if hand.wire_voltages is not None and hand.wire_time is not None and hand.wire_time.size:
+        energy = analysis.wire_energy(hand.time, hand.wire_time, hand.wire_voltages, circuit)
+        wires = hand.wire_voltages.shape[1]
+        per_joint: dict[str, float | None] = dict.fromkeys(joints)
+        if wires % count == 0:
+            each = wires // count
+            for k, name in enumerate(hand.names):
+                if name in per_joint:
+                    per_joint[name] = float(sum(energy.per_wire[k * each:(k + 1) * each]))
+        split = (', '.join(f'{name} {value:.1f}' for name, value in per_joint.items()
+                           if value is not None) + ' J') if wires % count == 0 else (
+            f'not split per joint: {wires} wires for {count} joints')
+        gaps = (f'; {energy.skipped} wire periods without a finite voltage left out'
+                if energy.skipped else '')
+        print(f'energy: {energy.joules:.1f} J into the {wires} wires of wire_voltages, {how}; '
+              f'per joint: {split}{gaps}')
+        return dict(energy.as_dict(), source='wire_voltages', joints=per_joint,
+                    rig=str(rig.path))
+    energies = {name: analysis.electrical_energy(hand.time, signals.applied, circuit)
+                for name, signals in hand.joints.items() if np.isfinite(signals.applied).any()}
+    if not energies:
+        print('energy: none: no finite applied voltage (joint_states effort) in the bag')
+        return None
+    total = sum(e.joules for e in energies.values())
+    shown = {name: energies[name].joules if name in energies else None for name in joints}
+    print(f'energy: {total:.1f} J from the applied efforts of the {counted(count, "joint")} '
+          f'(no wire_voltages: one wire of each joint counted at a time), {how}; per joint: '
+          + ', '.join(f'{name} {value:.1f}' for name, value in shown.items()
+                      if value is not None) + ' J')
+    skipped = sum(e.skipped for e in energies.values())
+    return {'joules': total, 'source': 'applied efforts', 'resistance_ohm': circuit,
+            'skipped': skipped, 'joints': shown, 'rig': str(rig.path)}
+
+
+def report_joints(args: argparse.Namespace, hand: analysis.HandSignals, rig: Rig) -> int:
+    """Print (and write) what a bag of several joints gives; return the exit code."""
+    time = hand.time
+    joints = tuple(name for name in hand.names if not args.joints or name in args.joints)
+    print(f'{args.bag}: {time.size} samples over {time[-1] - time[0]:.1f} s; '
+          f'{counted(len(hand.names), "joint")}: {", ".join(hand.names)}; '
+          + ', '.join(f'{t} {n}' for t, n in sorted(hand.topics.items())))
+    if len(joints) < len(hand.names):
+        print(f'joints analysed (--joint): {", ".join(joints)}')
+    if hand.missing:
+        print('missing: ' + ', '.join(hand.missing) + ' (analysed without them)')
+    if hand.duplicates:
+        print('repeated samples dropped (the first of each stamp kept): '
+              + ', '.join(f'{t} {n}' for t, n in sorted(hand.duplicates.items())))
+    if hand.unreadable:
+        print('unreadable messages skipped: '
+              + ', '.join(f'{t} {n}' for t, n in sorted(hand.unreadable.items())))
+    applied = np.concatenate([hand.joints[name].applied for name in joints])
+    finite = applied[np.isfinite(applied)]
+    low, high = args.limits or ((-3.0, 3.0) if finite.size and finite.min() < 0.0 else (0.0, 3.0))
+    low_ref, high_ref = args.reference_range
+    entries: dict[str, dict[str, Any]] = {}
+    errors: dict[str, np.ndarray | None] = {}
+    steps: list[analysis.Step] = []
+    means: dict[str, analysis.Means] = {}
+    wholes: dict[str, analysis.WholeRun] = {}
+    for name in joints:
+        signals = hand.joints[name]
+        print(f'\njoint {name}:')  # a blank line before each joint's section
+        if signals.refused_references:
+            print(f'references ignored: {signals.refused_references} not finite or outside '
+                  f'[{low_ref:g}, {high_ref:g}] m (refused by the controller, which kept the '
+                  'last accepted one)')
+        command = signals.command if signals.command is not None else signals.applied
+        if np.isfinite(command).any():
+            print(f'control signal within [{np.nanmin(command):.3f}, '
+                  f'{np.nanmax(command):.3f}] V')
+        errors[name], _ = model_checks(args, signals, False)
+        entry: dict[str, Any] = {'steps': [], 'mean': None,
+                                 'refused_references': signals.refused_references}
+        if signals.reference is None:
+            print('no accepted reference: no criteria' if signals.refused_references
+                  else 'no reference: no criteria')
+        elif time.size >= 2:
+            result, rows, whole = criteria(args, signals, low, high)
+            entry.update(result, unsettled=analysis.means(rows).unsettled)
+            steps += rows
+            means[name] = analysis.means(rows)
+            wholes[name] = whole
+        entries[name] = entry
+    problem = None
+    hand_entry = None
+    if time.size < 2:
+        problem = f'{args.bag}: {time.size} sample: too few for criteria'
+    elif not means:
+        stamped = analysis.topic_name(args.namespace, args.reference_stamped_topic)
+        topic = analysis.topic_name(args.namespace, args.joint_references_topic)
+        refused = sum(hand.joints[name].refused_references for name in joints)
+        problem = (f'{args.bag}: no accepted reference for {", ".join(joints)} on {stamped} '
+                   f'or {topic} ({refused} refused): no criteria' if refused else
+                   f'{args.bag}: no reference for {", ".join(joints)} on {stamped} or {topic}: '
+                   'no criteria')
+    else:
+        m = analysis.means(steps)
+        worst = worst_joints(means, wholes)
+        unsettled = f' ({m.unsettled} not settled)' if m.unsettled else ''
+        without = [name for name in joints if name not in means]
+        print(f'\nhand ({counted(len(means), "joint")}, {counted(len(steps), "step")}): '
+              f'MO {m.MO:.2f} %, MST '
+              f'{m.MST:.2f} s{unsettled}, MSSE {m.MSSE:.2f} %, MOS {m.MOS:.2f} %'
+              + (f'; without a reference: {", ".join(without)}' if without else ''))
+        units = {'MO': '%', 'MST': 's', 'MSSE': '%', 'MOS': '%'}
+        print('worst joint: ' + ', '.join(
+            f'{key} {worst[key]["value"]:.2f} {unit} ({worst[key]["joint"]})'
+            for key, unit in units.items())
+            + f', RMS error {1e3 * worst["rms_error_m"]["value"]:.4f} mm '
+              f'({worst["rms_error_m"]["joint"]})')
+        hand_entry = {'joints': list(means), 'steps': len(steps), 'mean': m.as_dict(),
+                      'unsettled': m.unsettled, 'worst': worst}
+    energy = hand_energy(hand, joints, rig) if time.size >= 2 else None
+    if args.json:
+        payload = {'joints': entries, 'hand': hand_entry, 'energy': energy,
+                   'names': list(hand.names), 'missing': hand.missing,
+                   'duplicates': hand.duplicates,
+                   'refused_references': {name: hand.joints[name].refused_references
+                                          for name in joints}}
+        args.json.write_text(json.dumps(analysis.json_safe(payload), indent=2, allow_nan=False))
+        print(f'wrote {args.json}')
+    if args.plots:
+        for name in joints:
+            for path in plot(hand.joints[name], errors[name], args.plots / folder_name(name)):
+                print(f'wrote {path}')
+    if args.figure:
+        path = analysis.overview_joints(hand, args.figure, (low, high), joints,
+                                        title=str(args.bag))
+        print(f'wrote {path} (a row per joint: output and reference, command, weights)')
+    if args.csv:
+        try:
+            print(f'wrote {analysis.write_joints_csv(hand, args.csv, joints)}')
+        except OSError as reason:
+            return cli.fail('analyze', f'--csv {args.csv}: {cli.os_error(reason)}')
+    if problem is not None:
+        return cli.fail('analyze', problem)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Analyse a bag and print the criteria; 2 (one line on stderr) for bad input."""
     try:
@@ -247,14 +508,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         rig = cli.load_rig(args.rig)
     except ScenarioError as error:
         return cli.fail('analyze', f'--rig: {error}')
+    names, topics = analysis.bag_joints(args.bag, args.namespace, args.measurement_topic)
     try:
-        signals = analysis.read_bag(args.bag, args.namespace, args.measurement_topic,
-                                    args.reference_topic, args.command_topic,
-                                    args.weights_topic, args.reference_stamped_topic,
-                                    tuple(args.reference_range))
+        if several_joints(args, names, topics):
+            hand = analysis.read_joints(
+                args.bag, args.namespace, args.measurement_topic, args.joint_commands_topic,
+                args.weights_topic, args.joint_references_topic, args.reference_stamped_topic,
+                args.wire_voltages_topic, tuple(args.reference_range))
+        else:
+            signals = analysis.read_bag(args.bag, args.namespace, args.measurement_topic,
+                                        args.reference_topic, args.command_topic,
+                                        args.weights_topic, args.reference_stamped_topic,
+                                        tuple(args.reference_range))
+            hand = None
     except analysis.BagError as error:
         return cli.fail('analyze', error)
+    unknown = [name for name in args.joints or () if name not in (
+        hand.names if hand is not None else names)]
+    if unknown:
+        joints = ', '.join(hand.names if hand is not None else names) or 'none named'
+        return cli.fail('analyze', f'--joint {unknown[0]}: not a joint of {args.bag} (its '
+                                   f'joints: {joints})')
     try:
+        if hand is not None:
+            return report_joints(args, hand, rig)
         return report(args, signals, rig)
     except OSError as error:  # --json or --plots where nothing can be written
         return cli.fail('analyze', cli.os_error(error))
@@ -294,42 +571,10 @@ def report(args: argparse.Namespace, signals: analysis.BagSignals, rig: Rig) -> 
         print(f'control signal within [{np.nanmin(applied):.3f}, {np.nanmax(applied):.3f}] V')
     finite = signals.applied[np.isfinite(signals.applied)]
     low, high = args.limits or ((-3.0, 3.0) if finite.size and finite.min() < 0.0 else (0.0, 3.0))
-    error = None
-    sign = None
-    if signals.weights is not None and signals.time.size >= 2:
-        dt = float(np.median(np.diff(signals.time)))
-        try:
-            settings = model_settings(args, signals.weights.shape[1])
-            error = identification_error(signals, settings, dt)
-        except (ValueError, ArithmeticError) as reason:
-            print(f'analyze: no identification error: {one_line(reason)}', file=sys.stderr)
-        if args.figure:
-            try:
-                sign = sign_margins(signals, model_settings(args, signals.weights.shape[1]), dt)
-            except (ValueError, ArithmeticError) as reason:
-                print(f'analyze: no sign condition: {one_line(reason)}', file=sys.stderr)
-    if error is not None and np.isfinite(error).any():
-        print(f'identification error: mean {np.nanmean(error):.3e} m, '
-              f'variance {np.nanvar(error):.3e} m^2')
+    error, sign = model_checks(args, signals, bool(args.figure))
     result: dict[str, Any] | None = None
     if problem is None:
-        reference = cast(np.ndarray, signals.reference)  # no problem: there is a reference
-        time = signals.time - signals.time[0]  # s from the run's first sample (a realtime
-        # bag's stamps are wall-clock time)
-        rows = analysis.steps(time, reference, signals.output, args.band, args.smoothing)
-        print(analysis.table(rows))
-        chatter = analysis.chatter(time, reference, signals.applied, low, high)
-        print(f'chatter: {chatter.switches_per_second:.1f} switches between {low:g} and '
-              f'{high:g} V per second, command std {chatter.command_std:.3f} V in the second '
-              f'halves of the steps, {100 * chatter.at_limit_share:.1f} % of the samples at a '
-              'limit')
-        whole = analysis.whole_run(time, reference, signals.output, signals.applied, low, high)
-        print(f'whole run: RMS error {1e3 * whole.rms_error_m:.4f} mm, peak '
-              f'{1e3 * whole.peak_error_m:.4f} mm, IAE {1e3 * whole.iae_m_s:.4f} mm s, '
-              f'{100 * whole.saturated_share:.1f} % of the samples saturated')
-        result = {'steps': [r.as_dict() for r in rows],
-                  'mean': analysis.means(rows).as_dict(), 'chatter': chatter.as_dict(),
-                  'whole_run': whole.as_dict()}
+        result, _, _ = criteria(args, signals, low, high)
     energy = None
     if signals.time.size >= 2 and finite.size:
         circuit, lead = resistances(rig)
