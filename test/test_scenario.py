@@ -1,6 +1,8 @@
 """Scenario files: the shipped ones load; broken ones are refused naming the key."""
 
+import math
 from pathlib import Path
+import re
 
 import pytest
 from sma_laguerre_control.scenario.disturbances import load_disturbances
@@ -107,3 +109,31 @@ def test_reference_profiles_load_and_broken_ones_are_refused(tmp_path):
         path.write_text(yaml.safe_dump({'kind': 'reference', 'source': 'test', **document}))
         with pytest.raises(ScenarioError, match=message):
             load_reference(path)
+
+
+def test_the_hand_protocol_loads_each_finger_delayed():
+    from sma_laguerre_control.scenario.references import load_joints_reference
+    from sma_laguerre_control.scenario import load_hand, load_reference
+    reference = load_joints_reference('hand_steps')
+    assert reference.joints == list(load_hand('hand').joint_names)  # the hand's order
+    steps = load_reference('variable_steps').scaled(0.5, -0.95e-3)
+    for k, delay in enumerate(reference.delays):
+        assert reference.value(k, delay - 1e-3) == 0.0  # at rest before its start
+        for t in (0.0, 29.9, 30.0, 100.0):
+            assert reference.value(k, delay + t) == steps.value(t)
+    out = [math.nan] * 5
+    assert reference.values(40.0, out) is out and out[0] == steps.value(40.0)
+
+
+def test_a_broken_joints_reference_names_the_joint_and_the_key(tmp_path):
+    from sma_laguerre_control.scenario.references import load_joints_reference
+    head = 'kind: joints_reference\nsource: test\njoints:\n'
+    for body, words in (
+            ('  thumb: {scale: 0.5}\n', "joint 'thumb': give at least its profile"),
+            ('  thumb: {profile: variable_steps, delay: -1.0}\n', "joint 'thumb': delay"),
+            ('  thumb: {profile: no_such_profile}\n', "joint 'thumb'"),
+            ('  thumb: {profile: variable_steps, lag: 1.0}\n', "unknown key 'lag'")):
+        path = tmp_path / 'hand.yaml'
+        path.write_text(head + body)
+        with pytest.raises(ScenarioError, match=re.escape(words)):
+            load_joints_reference(path)

@@ -149,3 +149,88 @@ def load_reference(name: str | os.PathLike[str],
                             f'{values["start_frequency"]:g} Hz: a chirp sweeps between two '
                             'frequencies (at one, use a sine profile)')
     return ReferenceProfile(profile, name=path.stem, **values)
+
+
+_JOINT_KEYS = {'profile', 'scale', 'offset', 'delay', 'rest'}
+_JOINT_NUMBERS = {'scale': Spec('1', -100.0, 100.0), 'offset': Spec('m', -0.1, 0.1),
+                  'delay': Spec('s', 0.0, 1e5), 'rest': Spec('m', -0.1, 0.1)}
+
+
+class JointsReference:
+    """
+    The references of several joints (a hand): one profile per joint, each with its delay.
+
+    Joint k follows ``profiles[k]`` (already scaled and shifted) from ``delays[k]`` seconds on,
+    and holds ``rests[k]`` before: so that the joints of a hand step at times of their own.
+    ``values(t, out)`` writes every joint's reference at t into ``out`` (no allocation).
+    """
+
+    def __init__(self, joints: list[str], profiles: list[ReferenceProfile],
+                 delays: list[float], rests: list[float], name: str = '') -> None:
+        if not joints or not len(joints) == len(profiles) == len(delays) == len(rests):
+            raise ScenarioError('a joints reference needs one profile, delay and rest per joint')
+        self.joints = list(joints)
+        self.profiles = list(profiles)
+        self.delays = [float(d) for d in delays]
+        self.rests = [float(r) for r in rests]
+        self.name = name
+
+    @property
+    def duration(self) -> float:
+        """Return the protocol's length, s: the longest joint's delay and profile."""
+        return max(d + p.duration for d, p in zip(self.delays, self.profiles))
+
+    def value(self, joint: int, t: float) -> float:
+        """Return joint ``joint``'s reference at time t, m."""
+        delay = self.delays[joint]
+        return self.profiles[joint].value(t - delay) if t >= delay else self.rests[joint]
+
+    def values(self, t: float, out: list[float]) -> list[float]:
+        """Write every joint's reference at time t into ``out``, in joint order; return it."""
+        for k in range(len(self.joints)):
+            out[k] = self.value(k, t)
+        return out
+
+
+def load_joints_reference(name: str | os.PathLike[str],
+                          sim: str | os.PathLike[str] | None = None) -> JointsReference:
+    """
+    Load the references of several joints from sim/references (or a path).
+
+    A file of ``kind: joints_reference`` lists, under ``joints``, each joint by name in the
+    hand's order: ``profile`` (a reference file of sim/references, or a path), and optionally
+    ``scale`` (1) and ``offset`` (0 m), which adapt it (value = scale * profile + offset),
+    ``delay`` (0 s: when the joint starts its profile) and ``rest`` (0 m: its reference
+    before). Errors name the file, the joint and the key.
+    """
+    path, document = read_document(name, 'references', 'joints_reference', sim)
+    for key in document:
+        if key not in ('kind', 'description', 'source', 'joints'):
+            raise ScenarioError(f'{path}: unknown key {key!r} for a joints reference')
+    entries = document.get('joints')
+    if not isinstance(entries, dict) or not entries:
+        raise ScenarioError(f'{path}: joints must map each joint name to its profile')
+    joints, profiles, delays, rests = [], [], [], []
+    for joint, entry in entries.items():
+        where = f'joint {joint!r}'
+        if not isinstance(entry, dict) or 'profile' not in entry:
+            raise ScenarioError(f'{path}: {where}: give at least its profile')
+        unknown = set(entry) - _JOINT_KEYS
+        if unknown:
+            raise ScenarioError(f'{path}: {where}: unknown key {sorted(unknown)[0]!r}')
+        numbers = {key: checked_number(path, f'{where}: {key}', entry[key], spec)
+                   for key, spec in _JOINT_NUMBERS.items() if key in entry}
+        profile_name = entry['profile']
+        if not isinstance(profile_name, str):
+            raise ScenarioError(f'{path}: {where}: profile must name a reference file')
+        if profile_name.endswith(('.yaml', '.yml')) and not os.path.isabs(profile_name):
+            profile_name = str(path.parent / profile_name)
+        try:
+            profile = load_reference(profile_name, sim)
+        except ScenarioError as error:
+            raise ScenarioError(f'{path}: {where}: {error}') from None
+        joints.append(str(joint))
+        profiles.append(profile.scaled(numbers.get('scale', 1.0), numbers.get('offset', 0.0)))
+        delays.append(numbers.get('delay', 0.0))
+        rests.append(numbers.get('rest', 0.0))
+    return JointsReference(joints, profiles, delays, rests, name=path.stem)
