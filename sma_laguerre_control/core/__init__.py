@@ -20,6 +20,12 @@ The controller itself, ROS-free (numpy only): what the paper's equations say.
     The settings and profiles (``LoopSettings``, ``PROFILES``), the order of operations on
     one sample (``SampleFront``, ``act``) and the offline closed loop (``ClosedLoop``); the
     nodes run the same objects.
+``batch``
+    K joints at once, as arrays: the model states, the identifiers, the laws and the sample
+    front of a hand, each joint to the bit what the one-joint objects above compute.
+``joints``
+    The batched objects from K ``LoopSettings`` (``HAND_WIDE``: the settings of the whole
+    hand) and the hand's offline loop (``JointsLoop``).
 
 Nothing here imports anything outside ``core`` (test_architecture checks it).
 """

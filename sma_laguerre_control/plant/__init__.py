@@ -17,16 +17,16 @@ ROS-free, numpy only, and free of files: a rig is made from its parameters
 ``Hand``, ``HandSensor``, ``MeasuredHand``
     Several independent joints (single wires or pairs) in one plant, with one air and one
     supply: ``apply(voltages (W,), dt) -> displacements (K,)``; a sensor per joint.
-``FirstOrderPlant``
-    A linear test plant.
+``FirstOrderPlant``, ``FirstOrderPlants``
+    A linear test plant; K of them side by side, a test hand.
 """
 
 from .actuator import Actuator, split_by_sign
 from .hand import Hand, HandSensor, joint_seeds, MeasuredHand
-from .linear import FirstOrderPlant
+from .linear import FirstOrderPlant, FirstOrderPlants
 from .rigs import AntagonisticPair, RigParameters, SingleWire
 from .sensor import MeasuredPlant, Sensor
 
-__all__ = ['Actuator', 'AntagonisticPair', 'FirstOrderPlant', 'Hand', 'HandSensor', 'joint_seeds',
-           'MeasuredHand', 'MeasuredPlant', 'RigParameters', 'Sensor', 'SingleWire',
-           'split_by_sign']
+__all__ = ['Actuator', 'AntagonisticPair', 'FirstOrderPlant', 'FirstOrderPlants', 'Hand',
+           'HandSensor', 'joint_seeds', 'MeasuredHand', 'MeasuredPlant', 'RigParameters',
+           'Sensor', 'SingleWire', 'split_by_sign']

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 
 class FirstOrderPlant:
@@ -60,3 +62,27 @@ class FirstOrderPlant:
         if self.noise_std:
             return self._output + self.noise_std * float(self._rng.standard_normal())
         return self._output
+
+
+class FirstOrderPlants:
+    """
+    K independent ``FirstOrderPlant``: a test hand, ``step(commands (K,), dt) -> outputs (K,)``.
+
+    Each joint's plant steps with its own command, in joint order, exactly as it would alone.
+    """
+
+    def __init__(self, plants: Sequence[FirstOrderPlant]) -> None:
+        if not plants:
+            raise ValueError('a hand of plants needs at least one plant')
+        self.plants = list(plants)
+        self._output = np.zeros(len(self.plants))
+
+    def step(self, u: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Apply each joint's command for dt seconds; return the outputs (a new array)."""
+        commands = np.asarray(u, dtype=float).tolist()
+        if len(commands) != len(self.plants):
+            raise ValueError(f'{len(self.plants)} plants need {len(self.plants)} commands, got '
+                             f'{len(commands)}')
+        for j, (plant, command) in enumerate(zip(self.plants, commands)):
+            self._output[j] = plant.step(command, dt)
+        return self._output.copy()
