@@ -4,12 +4,20 @@ Benchmark: the cost of one sample of each core object, and of a whole offline lo
 Prints figures (median of repeated runs, microseconds per call); asserts nothing. Run with
 ``make bench``. The 1 kHz budget is 1000 us per sample for everything the loop does.
 
+The second table is the batched core of a hand (core/batch.py, core/joints.py) at N = 5 for
+K = 1 and K = 10 joints, the robust profile: the identifier's update and the law at a model
+tick, the same as a mean per sample with a tick every ten samples, the sample front (K
+``SampleGuard`` objects and the model state), the vectorised guard that was measured against
+it (its path of good samples only, the least it would cost; ``VectorGuard``), and
+``JointsLoop.step`` beside K ``ClosedLoop.step`` against K test plants.
+
 ``--probe`` measures only ``DirectionalForgettingRLS.update`` at N = 5, the same way: a probe
 of the host's speed, which ``make bench`` takes at the start and at the end of its run.
 ``--json FILE`` also writes the figures to FILE (bench/common.py).
 """
 
 import argparse
+import itertools
 import statistics
 import timeit
 
@@ -19,9 +27,12 @@ import numpy as np
 from sma_laguerre_control.core.control import PredictiveLaw
 from sma_laguerre_control.core.identification import (
     DirectionalForgettingRLS, ExponentialForgettingRLS)
+from sma_laguerre_control.core.joints import (
+    JointsLoop, make_batch_front, make_batch_identifier, make_batch_law, make_batch_model)
 from sma_laguerre_control.core.laguerre import LaguerreFilter
 from sma_laguerre_control.core.loop import ClosedLoop, LoopSettings, profile
-from sma_laguerre_control.plant import FirstOrderPlant
+from sma_laguerre_control.core.sample_guard import GuardSettings
+from sma_laguerre_control.plant import FirstOrderPlant, FirstOrderPlants
 
 CALLS = 20_000
 REPEATS = 7
@@ -95,6 +106,184 @@ def measure() -> dict[str, list[float]]:
     return rows
 
 
+HANDS = (1, 10)
+"""The numbers of joints K of the batched rows."""
+
+
+def hand_settings(k: int) -> list[LoopSettings]:
+    """Return the robust profile for K joints with their own poles and priors."""
+    rng = np.random.default_rng(k)
+    return [LoopSettings(laguerre_time_constant=float(rng.uniform(2.0, 8.0)),
+                         static_gain=float(rng.uniform(1.0e-3, 2.0e-3))) for _ in range(k)]
+
+
+def hand_plants(k: int) -> list[FirstOrderPlant]:
+    """Return K test plants of the orders of the hand's settings."""
+    rng = np.random.default_rng(k + 100)
+    return [FirstOrderPlant(gain=float(rng.uniform(1.0e-3, 2.0e-3)),
+                            time_constant=float(rng.uniform(2.0, 8.0)), noise_std=2e-6, seed=j)
+            for j in range(k)]
+
+
+class VectorGuard:
+    """
+    The path of good samples of a sample guard vectorised over K joints (not in the package).
+
+    What a batched guard would compute on every sample before it could tell that all samples
+    are good: range, input limit, jump and stuck checks with numpy, allocation-free. Its bad
+    samples, faults and recoveries are left out, so its cost is the least a vectorised guard
+    would have; ``BatchFront`` uses K ``SampleGuard`` objects instead.
+    """
+
+    def __init__(self, k: int, dt: float = 1e-3) -> None:
+        s = GuardSettings()
+        self.k = k
+        self.low, self.high = np.full(k, s.measurement_min), np.full(k, s.measurement_max)
+        self.step, self.limit = np.full(k, s.max_step), np.full(k, s.input_limit)
+        self.stuck_samples = np.full(k, int(np.ceil(s.stuck_time / dt)))
+        self.stuck_input = np.full(k, s.stuck_input)
+        self.measurement, self.applied, self.since = np.zeros(k), np.zeros(k), np.zeros(k)
+        self.previous, self.same = np.full(k, np.nan), np.zeros(k, dtype=np.int64)
+        self.input_low, self.input_high = np.full(k, np.inf), np.full(k, -np.inf)
+        self.have_good, self.one, self.zero = np.zeros(k, bool), np.array(1.0), np.array(0)
+        self.ones = np.ones(k, dtype=np.int64)
+        self.t1, self.t2 = np.zeros(k), np.zeros(k)
+        self.u_ok, self.ok, self.m, self.eq, self.neq, self.stuck = (
+            np.zeros(k, bool) for _ in range(6))
+        self.status = np.zeros(k, dtype=np.int64)
+
+    def check(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Judge K samples; raise if one is not good (the path measured ends there)."""
+        np.abs(u, out=self.t1)
+        np.less_equal(self.t1, self.limit, out=self.u_ok)
+        np.copyto(self.applied, u, where=self.u_ok)
+        np.greater_equal(y, self.low, out=self.ok)
+        np.less_equal(y, self.high, out=self.m)
+        np.logical_and(self.ok, self.m, out=self.ok)
+        np.logical_and(self.ok, self.u_ok, out=self.ok)
+        np.subtract(y, self.measurement, out=self.t1)
+        np.abs(self.t1, out=self.t1)
+        np.add(self.since, self.one, out=self.t2)
+        np.multiply(self.step, self.t2, out=self.t2)
+        np.greater(self.t1, self.t2, out=self.m)
+        np.logical_and(self.m, self.have_good, out=self.m)
+        np.logical_not(self.m, out=self.m)
+        np.logical_and(self.ok, self.m, out=self.ok)
+        np.equal(y, self.previous, out=self.eq)
+        np.logical_and(self.eq, self.ok, out=self.eq)
+        np.logical_not(self.eq, out=self.neq)
+        np.logical_and(self.neq, self.ok, out=self.neq)
+        np.add(self.same, self.ones, out=self.same, where=self.eq)
+        np.copyto(self.same, self.zero, where=self.neq)
+        np.minimum(self.input_low, u, out=self.input_low, where=self.eq)
+        np.maximum(self.input_high, u, out=self.input_high, where=self.eq)
+        np.copyto(self.input_low, u, where=self.neq)
+        np.copyto(self.input_high, u, where=self.neq)
+        np.copyto(self.previous, y, where=self.ok)
+        np.greater_equal(self.same, self.stuck_samples, out=self.stuck)
+        np.subtract(self.input_high, self.input_low, out=self.t1)
+        np.greater_equal(self.t1, self.stuck_input, out=self.m)
+        np.logical_and(self.stuck, self.m, out=self.stuck)
+        np.logical_and(self.stuck, self.ok, out=self.stuck)
+        if np.count_nonzero(self.ok) != self.k or np.count_nonzero(self.stuck):
+            raise RuntimeError('a sample that is not good: outside the path measured')
+        np.copyto(self.measurement, y)
+        self.have_good.fill(True)
+        self.since.fill(0.0)
+        self.status.fill(0)
+        return self.status
+
+
+def measure_hand() -> dict[str, list[float]]:
+    """Print the second table's heading; return {what: [us at K = 1, us at K = 10]}, N = 5."""
+    print(f'\n{"batched core, N=5, robust":<52} {"K=1":>8} {"K=10":>8}  (us, median of '
+          f'{REPEATS})')
+    rows: dict[str, list[float]] = {}
+    for k in HANDS:
+        rng = np.random.default_rng(k)
+        settings = hand_settings(k)
+        model = make_batch_model(settings, 1e-3)
+        identifier = make_batch_identifier(settings, 1e-3)
+        law = make_batch_law(settings, model)
+        # regressors of a staircase through each joint's filter, outputs of a model near the
+        # prior (the projection acts now and then, as in closed loop)
+        filters = [LaguerreFilter(float(a), 5) for a in model.poles]
+        regressors = [np.stack([f.advance(float(u)).copy() for f in filters])
+                      for u in np.repeat(rng.uniform(0.0, 3.0, 200), 20)]
+        truth = identifier.initial_weights * rng.uniform(0.8, 1.2, (k, 1))
+        outputs = [np.sum(r * truth, axis=1) + 2e-6 * rng.standard_normal(k)
+                   for r in regressors]
+        samples = itertools.cycle(list(zip(regressors, outputs)))
+        state, output = np.zeros((k, 5)), np.zeros(k)
+        reference = np.full(k, 2e-3)
+
+        def tick() -> None:
+            regressor, y = next(samples)
+            np.copyto(state, regressor)  # as the model state's own array, at every tick
+            np.copyto(output, y)
+            identifier.update(state, output)
+            law.compute(reference, output, state, identifier.weights)
+
+        rows.setdefault('BatchIdentifier.update + BatchLaw.compute (a model tick)',
+                        []).append(per_call_us(tick))
+        count = itertools.count()
+
+        def every_tenth() -> None:
+            if next(count) % 10 == 0:
+                tick()
+
+        rows.setdefault('... the same, mean per sample (a tick every 10)', []).append(
+            per_call_us(every_tenth))
+        front = make_batch_front(settings, 1e-3)
+        ys = [1e-3 + 1e-6 * rng.standard_normal(k) for _ in range(100)]
+        us = [1.0 + 0.01 * rng.standard_normal(k) for _ in range(100)]
+        stamps = itertools.count(0, 1_000_000)
+        pairs = itertools.cycle(list(zip(ys, us)))
+
+        def observe() -> None:
+            y, u = next(pairs)
+            front.observe(next(stamps), y, u)
+
+        rows.setdefault('BatchFront.observe: K SampleGuard + model state', []).append(
+            per_call_us(observe))
+        vector = VectorGuard(k)
+        vector_pairs = itertools.cycle(list(zip(ys, us)))
+
+        def vector_check() -> None:
+            y, u = next(vector_pairs)
+            vector.check(y, u)
+
+        rows.setdefault('a vectorised guard, good samples only (not used)', []).append(
+            per_call_us(vector_check))
+        # the whole controller of the hand per sample, the plants' own steps subtracted
+        references = itertools.cycle(list(np.repeat(np.array([[1e-3] * k, [3e-3] * k]), 3000,
+                                                    axis=0)))
+        plant = FirstOrderPlants(hand_plants(k))
+        plant_us = per_call_us(lambda: plant.step(np.ones(k), 1e-3))
+        loop = JointsLoop(settings)
+        measured = np.zeros(k)
+
+        def joints_step() -> None:
+            np.copyto(measured, plant.step(loop.command, 1e-3))
+            loop.step(measured, next(references))
+
+        rows.setdefault('JointsLoop.step (mean per sample)', []).append(
+            per_call_us(joints_step) - plant_us)
+        singles = [ClosedLoop(s) for s in settings]
+        plants = hand_plants(k)
+        single_plant_us = sum(per_call_us(lambda p=p: p.step(1.0, 1e-3)) for p in plants)
+        levels = itertools.cycle(np.repeat([1e-3, 3e-3], 3000).tolist())
+
+        def closed_loops() -> None:
+            r = next(levels)
+            for single, p in zip(singles, plants):
+                single.step(p.step(single.command, 1e-3), r)
+
+        rows.setdefault('K ClosedLoop.step, for comparison (mean per sample)', []).append(
+            per_call_us(closed_loops) - single_plant_us)
+    return rows
+
+
 def main() -> None:
     """Print the figures (and write them with ``--json``)."""
     parser = argparse.ArgumentParser(description=__doc__,
@@ -115,10 +304,14 @@ def main() -> None:
     rows = measure()
     for label, values in rows.items():
         print(f'{label:<44} {values[0]:8.2f} {values[1]:8.2f}')
+    hand = measure_hand()
+    for label, values in hand.items():
+        print(f'{label:<52} {values[0]:8.2f} {values[1]:8.2f}')
+    figures = {label: {'N=2': values[0], 'N=5': values[1]} for label, values in rows.items()}
+    figures.update({label: {f'K={k}': value for k, value in zip(HANDS, values)}
+                    for label, values in hand.items()})
     common.write_json(args.json, 'core', started, {
-        'calls': CALLS, 'repeats': REPEATS,
-        'us_per_call': {label: {'N=2': values[0], 'N=5': values[1]}
-                        for label, values in rows.items()}})
+        'calls': CALLS, 'repeats': REPEATS, 'us_per_call': figures})
 
 
 if __name__ == '__main__':

@@ -268,9 +268,12 @@ def header(results: Results, host: Host) -> list[str]:
 
 
 def core_section(record: Record) -> list[str]:
-    """Return the section of bench_core.py."""
+    """Return the section of bench_core.py: the one-joint objects, then the batched core."""
     r = record['results']
-    return [
+    rows = r['us_per_call']
+    single = {label: v for label, v in rows.items() if 'N=2' in v}
+    batched = {label: v for label, v in rows.items() if 'N=2' not in v}
+    lines = [
         '## Core objects (`bench/bench_core.py`)', '',
         'The time of one call of each core object, at Laguerre orders N = 2 and N = 5: '
         f'`timeit` makes {r["calls"]} calls {r["repeats"]} times and the table gives the '
@@ -284,8 +287,20 @@ def core_section(record: Record) -> list[str]:
         'tick. At 1 kHz everything done on a sample has 1000 us. '
         f'Wall time: {took(record)}.', '',
         *table(['what', 'N = 2, us', 'N = 5, us'],
-               ([label, fmt(v['N=2']), fmt(v['N=5'])]
-                for label, v in r['us_per_call'].items()))]
+               ([label, fmt(v['N=2']), fmt(v['N=5'])] for label, v in single.items()))]
+    if batched:
+        lines += [
+            'The batched core of a hand (`core/batch.py`, `core/joints.py`), the robust '
+            'profile at N = 5, for K = 1 and K = 10 joints with their own poles and priors: '
+            "the identifier's update and the law at a model tick, the same as a mean per "
+            'sample with a tick every ten samples, the sample front, the vectorised sample '
+            'guard it was measured against (its path of good samples only), and the whole '
+            "controller of the hand per sample beside K `ClosedLoop.step` (the plants' own "
+            'steps subtracted). Medians, in us per call.', '',
+            *table(['what', 'K = 1, us', 'K = 10, us'],
+                   ([label, fmt(v.get('K=1')), fmt(v.get('K=10'))]
+                    for label, v in batched.items()))]
+    return lines
 
 
 def plant_section(record: Record) -> list[str]:

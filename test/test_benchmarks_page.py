@@ -134,6 +134,19 @@ def test_page_has_the_header_and_a_table_per_benchmark(tmp_path):
     assert protocol[2] == ['rig A, 4 nodes, with the recorder', '68.8', '3.48', '0.287']
 
 
+def test_the_batched_rows_of_bench_core_have_a_table_of_their_own(tmp_path):
+    records = fake_results()
+    records['core.json']['results']['us_per_call'].update({
+        'JointsLoop.step (mean per sample)': {'K=1': 20.5, 'K=10': 27.25},
+        'BatchFront.observe: K SampleGuard + model state': {'K=1': 6.8, 'K=10': None}})
+    text = page.render(page.load([write(tmp_path / 'runs', records)]), HOST)
+    single, batched = tables(sections(text)['core'])
+    assert ['LaguerreFilter.advance', '1.42', '1.47'] in single and len(single) == 4
+    assert batched[0] == ['what', 'K = 1, us', 'K = 10, us']
+    assert batched[2:] == [['JointsLoop.step (mean per sample)', '20.50', '27.25'],
+                           ['BatchFront.observe: K SampleGuard + model state', '6.80', '–']]
+
+
 def test_the_header_says_so_when_tracked_files_changed(tmp_path):
     results = page.load([write(tmp_path / 'runs', fake_results())])
     text = page.render(results, page.Host(**{**HOST.__dict__, 'dirty': True}))
