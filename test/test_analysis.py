@@ -145,6 +145,7 @@ def test_the_sign_condition_is_the_laws(name):
                                             None, None, None, {}, []), settings, DT) is None
 
 
+@pytest.mark.slow
 def test_the_figure_of_a_run_is_written(tmp_path):
     weights = np.tile([1.0, 2.0], (4000, 1))
     signals = weights_only(weights)

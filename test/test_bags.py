@@ -125,6 +125,7 @@ def test_the_fast_mcap_reading_gives_what_rosbags_reader_gives(tmp_path, case, m
     assert fast.topics == slow.topics and fast.missing == slow.missing
 
 
+@pytest.mark.slow
 def test_analyze_prints_writes_json_and_plots(tmp_path, capsys):
     write_rosbags(tmp_path / 'bag', StoragePlugin.MCAP)
     code = analyze.main([str(tmp_path / 'bag'), '--json', str(tmp_path / 'c.json'),
@@ -439,6 +440,7 @@ def epoch_run(shift):
     return items
 
 
+@pytest.mark.slow
 def test_a_realtime_bag_is_analysed_in_time_from_its_first_sample(tmp_path, capsys):
     """Stamps of wall-clock time (2026): the same steps, starts and figures as from 0 s."""
     results = {}
@@ -574,6 +576,7 @@ def test_the_rig_of_the_energy_is_checked(tmp_path, capsys):
         capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_the_figure_has_the_sign_condition_of_the_weights(tmp_path, capsys):
     write_bag(tmp_path / 'bag', epoch_run(0))  # weights [k, -k]: N = 2
     figure = tmp_path / 'run.png'

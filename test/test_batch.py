@@ -52,6 +52,7 @@ def shared_stamps(rng, samples):
     return stamps
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('mode', ['voltage', 'squared'])
 @pytest.mark.parametrize('model_period, average', [(None, False), (0.01, True), (0.005, False)])
 def test_the_model_state_is_k_model_states_to_the_bit(mode, model_period, average):
@@ -180,6 +181,7 @@ def run_against_singles(settings, regressors, outputs, masks, singles=None):
     return batch, singles, counts, kinds
 
 
+@pytest.mark.slow
 def test_the_identifier_is_k_identifiers_to_the_bit_dfrls_robust():
     """DF-RLS with leakage, two constraints, the bound; masks, outliers, refusals, resets."""
     rng = np.random.default_rng(7)
@@ -196,6 +198,7 @@ def test_the_identifier_is_k_identifiers_to_the_bit_dfrls_robust():
     assert 'non-finite sample' in ' '.join(batch.reasons)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('changes', [
     {'projection': 'none', 'leakage': 0.0, 'identification_error_bound': None},
     {'static_gain_floor': None},  # one constraint
@@ -214,6 +217,7 @@ def test_the_identifier_is_k_identifiers_to_the_bit_in_other_settings(changes):
         assert batch.projections.sum() > 10
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings('ignore:overflow:RuntimeWarning', 'ignore:invalid:RuntimeWarning')
 def test_an_overflow_resets_that_joint_only_as_the_single_identifier_does():
     """
@@ -345,6 +349,7 @@ def test_the_identifier_refuses_what_the_single_one_refuses():
 
 # The law --------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize('mode', ['voltage', 'squared'])
 @pytest.mark.parametrize('horizon', [1, 3, 15])
 def test_the_law_is_k_laws_to_the_bit(mode, horizon):

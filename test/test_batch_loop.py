@@ -80,6 +80,7 @@ def assert_joints_are_closed_loops(settings, plants, reference, guards=None, mak
     return loop, result, singles
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('k, name, changes', [
     (3, 'robust', {}),
     (4, 'robust', {'model_input': 'squared', 'prediction_horizon': 10}),
@@ -130,6 +131,7 @@ class Faulty:
         return y
 
 
+@pytest.mark.slow
 def test_a_glitch_or_a_sensor_fault_in_one_joint_changes_nothing_in_the_others():
     settings, plants = hand(4, seed=21)
     reference = staircase(20_000, 4, seed=21)
@@ -237,6 +239,7 @@ def kept_allocations(step, samples):
     return after - before, size_after - size_before
 
 
+@pytest.mark.slow
 def test_the_step_allocates_nothing_per_sample():
     """Thousands of steps of ten joints leave no numpy buffer and no memory behind."""
     settings, plants = hand(10, seed=8)

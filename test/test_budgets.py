@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 from helpers import uses_dds
+import pytest
 
 HERE = Path(__file__).resolve().parent
 
@@ -23,6 +24,7 @@ def run_pytest(folder, source, scale='1'):
     return done.returncode, done.stdout + done.stderr
 
 
+@pytest.mark.slow
 def test_a_hanging_unit_test_fails_with_its_stack(tmp_path):
     code, output = run_pytest(tmp_path, 'import time\n\n\ndef test_hangs():\n'
                                         '    time.sleep(30)\n', scale='0.02')

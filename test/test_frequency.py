@@ -81,6 +81,7 @@ def test_the_sine_fit_refuses_what_it_cannot_fit():
         analysis.sine_response(t, reference, reference, 0.0)
 
 
+@pytest.mark.slow
 def test_the_chirp_estimate_follows_a_first_order_system():
     chirp = load_reference('chirp')
     tau = 1.6  # the corner, 1 / (2 pi tau) = 0.0995 Hz, inside the sweep
@@ -244,6 +245,7 @@ def test_a_shortened_frequency_experiment_leaves_out_what_does_not_fit():
         for f in ex.FREQUENCIES])
 
 
+@pytest.mark.slow
 def test_a_chirp_and_a_sine_run_on_the_simulated_rig(tmp_path):
     path = tmp_path / 'quick_chirp.yaml'
     path.write_text(yaml.safe_dump({'kind': 'reference', 'source': 'test', **CHIRP,

@@ -199,6 +199,7 @@ def test_driving_one_finger_moves_no_other(hand):
     assert all(t > 40.0 for i, t in enumerate(busy.temperatures) if i not in (2, 3))  # driven
 
 
+@pytest.mark.slow
 def test_the_measured_hand_is_reproducible_for_a_seed(hand):
     spec = ex.Spec('hand', 'hand', rig='hand', seed=3)
     commands = np.tile([1.0, -2.0, 3.0, -3.0, 2.5], (1500, 1))
@@ -386,6 +387,7 @@ def tuning(hand):
     return ex.tuned_hand(hand)  # tune_hand's, cached per file
 
 
+@pytest.mark.slow
 def test_tune_hand_tunes_each_joint_from_its_own_step(hand, tuning):
     assert [j.name for j in tuning.joints] == list(FINGERS)
     assert ex.tuned_hand(hand) is tuning
@@ -406,6 +408,7 @@ def test_tune_hand_tunes_each_joint_from_its_own_step(hand, tuning):
     assert len(set(gains)) > 1  # the fingers differ
 
 
+@pytest.mark.slow
 def test_tune_prints_per_joint_keys_for_a_parameter_file(tuning, capsys, monkeypatch):
     monkeypatch.setattr(tune, 'tune_hand', lambda *args: tuning)
     assert tune.main(['--rig', 'hand']) == 0
@@ -417,6 +420,7 @@ def test_tune_prints_per_joint_keys_for_a_parameter_file(tuning, capsys, monkeyp
     assert tune.main(['--rig', str(ROOT / 'nothing' / 'hand.yaml')]) == 2
 
 
+@pytest.mark.slow
 def test_the_hand_config_check_finds_what_is_missing_or_different(tuning, tmp_path):
     settings = tuning.settings()
     nested = {'model_period': settings['model_period'], 'sample_rate': 1000.0}

@@ -130,6 +130,7 @@ def one_line_error(capsys):
     return err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('count, references, storage', [
     (3, 'stamped', StoragePlugin.MCAP), (3, 'received', StoragePlugin.SQLITE3),
     (5, 'stamped', StoragePlugin.SQLITE3), (5, 'received', StoragePlugin.MCAP)])
@@ -162,6 +163,7 @@ def test_bags_of_several_joints_read_to_the_known_answer(tmp_path, count, refere
     assert np.all(hand.wire_voltages == [LEFT, RIGHT] * count)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', ['rosbags reader', 'big endian'])
 def test_the_raw_reading_gives_what_deserialising_gives(tmp_path, case, monkeypatch):
     """read_joints reads little-endian CDR raw; rosbags' reader or big endian: the same."""
@@ -182,6 +184,7 @@ def test_the_raw_reading_gives_what_deserialising_gives(tmp_path, case, monkeypa
     assert fast.topics == slow.topics and fast.unreadable == slow.unreadable == {}
 
 
+@pytest.mark.slow
 def test_analyze_prints_each_joint_then_the_hand(tmp_path, capsys):
     path = write_bag(tmp_path / 'bag', hand_messages(5, 'stamped'))
     report = tmp_path / 'hand.json'
@@ -223,6 +226,7 @@ def test_analyze_prints_each_joint_then_the_hand(tmp_path, capsys):
             'R = 8 ohm for every wire (single_wire') in out
 
 
+@pytest.mark.slow
 def test_energy_without_wire_voltages_is_that_of_the_efforts(tmp_path, capsys):
     path = write_bag(tmp_path / 'bag', hand_messages(3, 'received', wires=False))
     report = tmp_path / 'hand.json'
@@ -241,6 +245,7 @@ def test_energy_without_wire_voltages_is_that_of_the_efforts(tmp_path, capsys):
         'index': energy['joints']['index']}}
 
 
+@pytest.mark.slow
 def test_joint_option_limits_the_analysis_to_those_joints(tmp_path, capsys):
     path = write_bag(tmp_path / 'bag', hand_messages(5, 'received'))
     report = tmp_path / 'some.json'
@@ -267,6 +272,7 @@ def test_joint_option_limits_the_analysis_to_those_joints(tmp_path, capsys):
     assert '(its joints: wire)' in one_line_error(capsys)
 
 
+@pytest.mark.slow
 def test_csv_has_the_columns_of_each_joint(tmp_path):
     path = write_bag(tmp_path / 'bag', hand_messages(3, 'stamped'))
     table = tmp_path / 'hand.csv'
@@ -293,6 +299,7 @@ def test_csv_has_the_columns_of_each_joint(tmp_path):
                       'middle_command', 'middle_c_0', 'middle_c_1']
 
 
+@pytest.mark.slow
 def test_the_figure_and_the_plots_are_written(tmp_path, capsys):
     path = write_bag(tmp_path / 'bag', hand_messages(5, 'stamped'))
     figure = tmp_path / 'hand.png'
@@ -313,6 +320,7 @@ def test_the_figure_and_the_plots_are_written(tmp_path, capsys):
         ).st_size > 10000
 
 
+@pytest.mark.slow
 def test_references_refused_per_joint_and_subsets_by_name(tmp_path, capsys):
     """NaN, inf and 1 m set points for one joint, in a message of its own: refused, counted."""
     items = list(hand_messages(3, 'received'))
@@ -336,6 +344,7 @@ def test_references_refused_per_joint_and_subsets_by_name(tmp_path, capsys):
     assert 'references ignored: 3 not finite or outside [-0.002, 0.0055] m' in section
 
 
+@pytest.mark.slow
 def test_repeated_stamps_count_once(tmp_path):
     items = []
     for item in hand_messages(3, 'stamped'):
@@ -354,6 +363,7 @@ def test_repeated_stamps_count_once(tmp_path):
         assert [r.as_dict() for r in rows] == [r.as_dict() for r in want]
 
 
+@pytest.mark.slow
 def test_bad_bags_of_several_joints_give_one_line_and_exit_code_2(tmp_path, capsys):
     def weights_as(dims, width):
         for topic, kind, ns, message in hand_messages(3, 'stamped'):
@@ -420,6 +430,7 @@ def test_wire_energy_of_known_voltages():
             analysis.wire_energy(*args)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('storage', [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
 def test_damaged_bags_of_several_joints_give_0_or_one_line(tmp_path, capsys, storage):
     """Flipped bytes, zeroed blocks and cuts in a hand's bag: never a traceback."""

@@ -127,6 +127,7 @@ def test_one_glitched_sample_changes_next_to_nothing(name, tolerance):
         assert np.mean(glitched.output[tail]) == pytest.approx(1e-3, rel=0.05)
 
 
+@pytest.mark.slow
 def test_a_stuck_sensor_cuts_the_voltage_and_control_resumes_when_it_moves_again():
     """
     The sensor sticks at the step from 2 to 1 mm: the command moves, the reading does not.
@@ -152,6 +153,7 @@ def test_a_stuck_sensor_cuts_the_voltage_and_control_resumes_when_it_moves_again
     assert np.mean(output[-5000:]) == pytest.approx(1e-3, rel=0.05)  # and it tracks again
 
 
+@pytest.mark.slow
 def test_the_guard_changes_nothing_on_a_clean_run():
     """The defaults never fire on rig A's clean sensor: the loop is bit for bit as before."""
     loop = ClosedLoop(LoopSettings())
