@@ -464,3 +464,60 @@ def test_damaged_bags_of_several_joints_give_0_or_one_line(tmp_path, capsys, sto
         if codes[-1] == 2:
             assert err.count('\n') == 1, (case, err)
     assert 2 in codes
+
+
+def padded(raw, fill):
+    """Return a JointState's CDR bytes with the padding after each name set to ``fill``."""
+    data = bytearray(raw)
+    at = (12 + int.from_bytes(data[12:16], 'little') + 3) & ~3  # body offset of the names
+    count = int.from_bytes(data[4 + at:8 + at], 'little')
+    at += 4
+    for _ in range(count):
+        at = (at + 3) & ~3
+        at += 4 + int.from_bytes(data[4 + at:8 + at], 'little')
+        while at % 4:
+            data[4 + at] = fill
+            at += 1
+    return bytes(data)
+
+
+def rclpy_joint_state(message):
+    """Return the bytes rclpy makes of a rosbags JointState (the nodes' serialiser)."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    out = JointState(name=list(message.name), position=message.position.tolist(),
+                     velocity=message.velocity.tolist(), effort=message.effort.tolist())
+    out.header.stamp.sec = message.header.stamp.sec
+    out.header.stamp.nanosec = message.header.stamp.nanosec
+    return bytes(serialize_message(out))
+
+
+def test_references_with_other_padding_bytes_are_read_raw_as_the_samples(tmp_path):
+    """
+    The padding between the names is what rclpy finds there: publishers differ in it.
+
+    The hand's reference_stamped (the reference generator's template) and joint_states (the
+    plant's) name the same joints with other padding bytes; the references are still read,
+    by their stamps, not left out (which let joint_references take over, by receive time).
+    """
+    path = tmp_path / 'bag'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {}
+        for topic, kind, ns, message in hand_messages(3, 'stamped'):
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, kind, typestore=TYPESTORE)
+            raw = bytes(TYPESTORE.serialize_cdr(message, kind))
+            if kind.endswith('JointState'):  # as rclpy serialises it (which rosbags refuses)
+                raw = padded(rclpy_joint_state(message),
+                             0xAB if topic == '/reference_stamped' else 0x5C)
+            writer.write(connections[topic], ns, raw)
+    assert padded(bytes(TYPESTORE.serialize_cdr(joint_state(0, JOINTS[:3], [0.0] * 3),
+                                                'sensor_msgs/msg/JointState')), 0xAB) != (
+        bytes(TYPESTORE.serialize_cdr(joint_state(0, JOINTS[:3], [0.0] * 3),
+                                      'sensor_msgs/msg/JointState')))  # padding there to set
+    hand = analysis.read_joints(path)
+    t, refs, outputs = hand_run(3)
+    assert hand.unreadable == {} and hand.missing == []
+    for k, name in enumerate(JOINTS[:3]):
+        np.testing.assert_array_equal(hand.joints[name].reference, refs[k])
+        np.testing.assert_array_equal(hand.joints[name].output, outputs[k])

@@ -483,6 +483,40 @@ def _names_block(raw: bytes) -> bytes | None:
     return raw[start:4 + at]
 
 
+def _names_key(raw: bytes) -> bytes:
+    """
+    Return the names of a JointState that ``_names_block`` read, without their padding.
+
+    The padding between the strings is whatever the serialiser left there (rclpy does not
+    clear it), so two publishers of the same names may differ in those bytes only.
+    """
+    start = _names_at(raw)
+    at = start
+    parts = [raw[start:start + 4]]
+    for _ in range(_UINT32.unpack_from(raw, start)[0]):
+        at = (at + 3) & ~3
+        length = _UINT32.unpack_from(raw, 4 + at)[0]
+        parts.append(raw[4 + at:8 + at + length])
+        at += 4 + length
+    return b''.join(parts)
+
+
+def _names_of(raw: bytes) -> tuple[str, ...] | None:
+    """Return the names of a JointState ``joint_state_fields`` reads, decoded; else None."""
+    if joint_state_fields(raw) is None:
+        return None
+    key = _names_key(raw)
+    names, at = [], 4
+    try:
+        while at < len(key):
+            length = _UINT32.unpack_from(key, at)[0]
+            names.append(key[at + 4:at + 3 + length].decode())  # less the NUL
+            at += 4 + length
+    except (UnicodeDecodeError, struct.error):
+        return None
+    return tuple(names)
+
+
 class _JointRows:
     """
     Make read_joints' row of each message; keep the joints of joint_states and check them.
@@ -512,6 +546,8 @@ class _JointRows:
         self.topic = topic
         self.names: tuple[str, ...] | None = None
         self.block: bytes | None = None
+        self.block_raw = b''  # the message the block is of
+        self.key: bytes | None = None  # its names without padding (``_names_key``)
         self.values = struct.Struct('<0d')
         self.nans: tuple[float, ...] = ()
         self.weights_layout: tuple[list[tuple[str, int]], int] | None = None
@@ -534,7 +570,11 @@ class _JointRows:
         if fields is None or fields[1][0] != len(self.nans):
             return None
         at = _names_at(raw)
-        return fields if raw[at:at + len(self.block)] == self.block else None
+        if raw[at:at + len(self.block)] == self.block:
+            return fields
+        if self.key is None:
+            self.key = _names_key(self.block_raw)
+        return fields if _names_key(raw) == self.key else None  # another padding
 
     def _measurement(self, reader: Any, msgtype: str, raw: bytes) -> tuple | None:
         fields = self._raw(raw)
@@ -564,6 +604,7 @@ class _JointRows:
                 f'{ns * 1e-9:.3f} s); analyze reads a bag of one set of joints')
         if self.block is None:
             self.block = _names_block(raw)
+            self.block_raw = raw
         if len(position) != len(names) or len(effort) not in (0, len(names)):
             return None
         return (ns, *position, *(effort or self.nans))
@@ -576,6 +617,15 @@ class _JointRows:
                 sec, nanosec = _STAMP.unpack_from(raw, 4)
                 stamp = nanoseconds(sec, nanosec)
             return stamp, None, self.values.unpack_from(raw, fields[0][0])
+        names_of = _names_of(raw) if self.block is None else None
+        if names_of:  # before the first sample: by its names, read raw as well
+            (at_position, _, _), (positions, _, _) = cast(Any, joint_state_fields(raw))
+            if positions != len(names_of):
+                return None
+            if key == 'reference_stamped':
+                sec, nanosec = _STAMP.unpack_from(raw, 4)
+                stamp = nanoseconds(sec, nanosec)
+            return stamp, names_of, struct.unpack_from(f'<{positions}d', raw, at_position)
         try:
             m: Any = reader.deserialize(raw, msgtype)
             names = tuple(str(name) for name in m.name)
