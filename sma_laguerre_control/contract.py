@@ -236,25 +236,30 @@ def joint_state_fields(data: bytes) -> tuple[tuple[int, int, int],
 
 
 def joint_state_arrays(data: bytes, positions: list[float],
-                       efforts: list[float]) -> tuple[int, int] | None:
+                       efforts: list[float] | None) -> tuple[int, int] | None:
     """
     Read the K positions and efforts of a little-endian CDR JointState into the lists given.
 
     Return (sec, nanosec), or None if the message does not hold exactly ``len(positions)``
     positions and as many efforts, or is not what ``joint_state_fields`` reads: the caller
-    deserialises it instead. The lists are filled in place (no allocation per sample); the
-    values are what deserialising gives, to the bit (test_contract).
+    deserialises it instead. ``efforts`` None: the positions only (reference_stamped holds no
+    effort). The lists are filled in place (no allocation per sample); the values are what
+    deserialising gives, to the bit (test_contract).
     """
     fields = joint_state_fields(data)
     if fields is None:
         return None
     (at_position, _, at_effort), (positions_count, _, efforts_count) = fields
     count = len(positions)
-    if positions_count != count or efforts_count != count or len(efforts) != count:
+    if positions_count != count:
+        return None
+    if efforts is not None and (efforts_count != count or len(efforts) != count):
         return None
     for k in range(count):
         positions[k] = _DOUBLE.unpack_from(data, at_position + 8 * k)[0]
-        efforts[k] = _DOUBLE.unpack_from(data, at_effort + 8 * k)[0]
+    if efforts is not None:
+        for k in range(count):
+            efforts[k] = _DOUBLE.unpack_from(data, at_effort + 8 * k)[0]
     sec, nanosec = _STAMP.unpack_from(data, 4)
     return sec, nanosec
 

@@ -12,6 +12,7 @@ from helpers import tool
 import pytest
 from sma_laguerre_control.nodes.composed import node_class
 from sma_laguerre_control.nodes.graph import executable
+from sma_laguerre_control.nodes.joints.settings import PER_JOINT
 from sma_laguerre_control.nodes.schema import Param, usage
 import yaml
 
@@ -41,14 +42,26 @@ def test_config_values_are_valid_for_their_declaration(path):
     params = node_params()
     for section, body in yaml.safe_load(path.read_text()).items():
         nodes = section_params(section, params)
-        for name, value in body['ros__parameters'].items():
-            found = {p for ps in nodes.values() for p in ps if p.name == name}
-            assert len(found) == 1, f'{path.name}: {section}.{name} is not one parameter'
-            p = found.pop()
-            assert type(value) is type(p.default), f'{path.name}: {name}: {value!r}'
-            assert p.check(value) is None, f'{path.name}: {name}: {p.check(value)}'
-            if p.low is not None:
-                assert p.low <= value <= p.high, f'{path.name}: {name} = {value!r}'
+        entries = body['ros__parameters']
+        joints = entries.get('joints', [])
+        for name, value in entries.items():
+            if name in joints:  # a joint's own settings (config/hand.yaml): each as the node's
+                assert isinstance(value, dict), f'{path.name}: {name}: {value!r}'
+                assert set(value) <= set(PER_JOINT), f'{path.name}: {name}: {sorted(value)}'
+                checks = value.items()
+            else:
+                checks = [(name, value)]
+            for key, item in checks:
+                found = []  # by equality: a declaration shared by several nodes is one
+                for p in (p for ps in nodes.values() for p in ps if p.name == key):
+                    if p not in found:
+                        found.append(p)
+                assert len(found) == 1, f'{path.name}: {section}.{key} is not one parameter'
+                p = found[0]
+                assert type(item) is type(p.default), f'{path.name}: {key}: {item!r}'
+                assert p.check(item) is None, f'{path.name}: {key}: {p.check(item)}'
+                if p.low is not None:
+                    assert p.low <= item <= p.high, f'{path.name}: {key} = {item!r}'
 
 
 def test_a_changed_description_changes_the_config():

@@ -117,8 +117,11 @@ def test_the_hand_protocol_loads_each_finger_delayed():
     reference = load_joints_reference('hand_steps')
     assert reference.joints == list(load_hand('hand').joint_names)  # the hand's order
     steps = load_reference('variable_steps').scaled(0.5, -0.95e-3)
+    assert reference.duration == steps.duration == 240.0  # capped: the one-joint protocol's
+    assert sorted(set(reference.delays)) == reference.delays  # every finger at times of its own
     for k, delay in enumerate(reference.delays):
-        assert reference.value(k, delay - 1e-3) == 0.0  # at rest before its start
+        # at rest on the first level before its start: no step of its own there
+        assert reference.value(k, delay - 1e-3) == reference.rests[k] == steps.value(0.0)
         for t in (0.0, 29.9, 30.0, 100.0):
             assert reference.value(k, delay + t) == steps.value(t)
     out = [math.nan] * 5
@@ -132,7 +135,8 @@ def test_a_broken_joints_reference_names_the_joint_and_the_key(tmp_path):
             ('  thumb: {scale: 0.5}\n', "joint 'thumb': give at least its profile"),
             ('  thumb: {profile: variable_steps, delay: -1.0}\n', "joint 'thumb': delay"),
             ('  thumb: {profile: no_such_profile}\n', "joint 'thumb'"),
-            ('  thumb: {profile: variable_steps, lag: 1.0}\n', "unknown key 'lag'")):
+            ('  thumb: {profile: variable_steps, lag: 1.0}\n', "unknown key 'lag'"),
+            ('  thumb: {profile: variable_steps}\nduration: -1.0\n', 'duration')):
         path = tmp_path / 'hand.yaml'
         path.write_text(head + body)
         with pytest.raises(ScenarioError, match=re.escape(words)):

@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run from a checkout: the package beside this folder
 
 from sma_laguerre_control.nodes.composed import node_class, NODES  # noqa: E402
+from sma_laguerre_control.nodes.joints.settings import PER_JOINT  # noqa: E402
 from sma_laguerre_control.nodes.plant.parameters import environment  # noqa: E402
 from sma_laguerre_control.nodes.schema import Param, SHARED  # noqa: E402
 from sma_laguerre_control.nodes.settings import (  # noqa: E402
@@ -162,12 +163,15 @@ def section_nodes(section: str, params: Mapping[str, tuple[Param, ...]]
 
 def _declaration(section: str, name: str, params: Mapping[str, tuple[Param, ...]]) -> Param:
     """Return the declaration of parameter ``name`` in a config section (``section_nodes``)."""
-    found = {p for ps in section_nodes(section, params).values() for p in ps if p.name == name}
+    found: list[Param] = []  # by equality: a declaration shared by several nodes is one
+    for p in (p for ps in section_nodes(section, params).values() for p in ps if p.name == name):
+        if p not in found:
+            found.append(p)
     if len(found) != 1:
         where = 'any node' if section == EVERY_NODE else section
         raise ValueError(f'{name}: declared {len(found)} times in {where} '
                          '(a config key must be one parameter)')
-    return found.pop()
+    return found[0]
 
 
 def render_config(text: str, params: Mapping[str, tuple[Param, ...]] | None = None) -> str:
@@ -177,26 +181,37 @@ def render_config(text: str, params: Mapping[str, tuple[Param, ...]] | None = No
     Kept as written: the header (comment lines before the first section), blank lines, the
     sections, each key's value, and a note after the value (``key: value  # note``) for what
     is particular to the file (where a value comes from). Every other comment line inside a
-    section is the generated description of the key below it. A section is ``/**`` or
+    section is the generated description of the key below it. A key without a value is a
+    joint's name (config/hand.yaml): the keys indented below it are that joint's own settings
+    (``nodes.joints.settings.PER_JOINT``), without a comment of their own. A section is ``/**`` or
     ``/**/<node>``: any other raises ValueError (``section_nodes``).
     """
     params = node_params() if params is None else params
     out: list[str] = []
-    section = ''
+    section = joint = ''
     for line in text.split('\n'):
         stripped = line.strip()
         indent = line[:len(line) - len(line.lstrip())]
         if not section and (not stripped or stripped.startswith('#')):
             out.append(line)  # the header
         elif not indent and stripped.endswith(':'):
-            section = stripped[:-1]
+            section, joint = stripped[:-1], ''
             section_nodes(section, params)  # refused if it names no node
             out.append(line)
         elif stripped.startswith('#') and indent:
             continue  # a generated comment: written again below
+        elif stripped and ':' in stripped and len(indent) > 4 and joint:
+            name = stripped.split(':', 1)[0]  # a setting of one joint: no comment of its own
+            if name not in PER_JOINT:
+                raise ValueError(f'{joint}.{name}: not a setting a joint may set for itself '
+                                 f'({", ".join(PER_JOINT)})')
+            _declaration(section, name, params)
+            out.append(line.rstrip())
         elif stripped and ':' in stripped and len(indent) >= 4:
-            name = stripped.split(':', 1)[0]
-            out += _declaration(section, name, params).comment(indent)
+            name, value = (part.strip() for part in stripped.split(':', 1))
+            joint = name if not value or value.startswith('#') else ''
+            if not joint:  # a joint's own settings follow a joint's name (index:)
+                out += _declaration(section, name, params).comment(indent)
             out.append(line.rstrip())
         else:
             out.append(line.rstrip())

@@ -149,6 +149,49 @@ class LockstepSync:
         return reference
 
 
+class JointsSync(LockstepSync):
+    """
+    ``LockstepSync`` for K joints (a hand): the references and the held sample are arrays.
+
+    ``add_reference(stamp, values (K,))`` and ``hold(stamp, action (K,), measurement (K,))``
+    copy into preallocated rings and arrays; ``take`` returns the held sample's stamp and
+    ``action`` and ``measurement`` hold it; ``references_at(stamp, out)`` writes the
+    references in force at it into ``out``. Nothing is allocated per sample.
+    """
+
+    def __init__(self, dt: float, joints: int, ring: int = REFERENCE_RING) -> None:
+        super().__init__(dt, ring)
+        self._joint_values = np.zeros((ring, joints))
+        self.action = np.zeros(joints, dtype=np.int64)
+        """What the law does with the held sample, per joint."""
+        self.measurement = np.zeros(joints)
+        """The held sample's measurements, m."""
+
+    def add_reference(self, stamp: float, value: float | np.ndarray) -> None:
+        """Take the references ``value`` (K,) stamped for the sample at ``stamp`` s."""
+        np.copyto(self._joint_values[self._head], value)
+        super().add_reference(stamp, 0.0)
+
+    def hold(self, stamp: float, action: int | np.ndarray,
+             measurement: float | np.ndarray) -> None:
+        """Hold a sample (copies of its action and measurements) until ``ready``."""
+        np.copyto(self.action, action)
+        np.copyto(self.measurement, measurement)
+        self.pending = (stamp, 0, 0.0)
+
+    def references_at(self, stamp: float, out: np.ndarray) -> np.ndarray:
+        """Write the references in force at the sample at ``stamp`` s into ``out``; return it."""
+        if not self.stamped:
+            return out
+        limit = stamp + self._half
+        tail = self._tail
+        while tail != self._head and self._stamps[tail] < limit:
+            np.copyto(out, self._joint_values[tail])
+            tail = (tail + 1) % self._ring
+        self._tail = tail
+        return out
+
+
 COUNTED = tuple(int(flags) for flags in (
     LawStatus.SATURATED_LOW | LawStatus.SATURATED_HIGH, LawStatus.GUARDED,
     LawStatus.SIGN_VIOLATED, LawStatus.INVALID))
@@ -215,4 +258,28 @@ class LawStatistics:
         self._window = 0
         self._latency_sum = 0.0
         self._latency_max = 0.0
+        return shares
+
+
+class JointsStatistics(LawStatistics):
+    """``LawStatistics`` for K joints: the status shares per joint, the counters shared."""
+
+    def __init__(self, joints: int) -> None:
+        super().__init__()
+        self._masks = np.array(COUNTED, dtype=np.int64)
+        self._joint_counts = np.zeros((joints, len(COUNTED)), dtype=np.int64)
+        self._flags = np.zeros((joints, len(COUNTED)), dtype=np.int64)
+        self._hits = np.zeros((joints, len(COUNTED)), dtype=bool)
+
+    def count_joints(self, status: np.ndarray, latency: float) -> None:
+        """Count one answered sample of every joint: each law's status (K,), the latency."""
+        self.count(0, latency)
+        np.bitwise_and(status[:, None], self._masks, out=self._flags)
+        np.not_equal(self._flags, 0, out=self._hits)
+        self._joint_counts += self._hits
+
+    def joint_windows(self) -> np.ndarray:
+        """Return each joint's shares since the last call (K, 4: ``Window``'s first four)."""
+        shares = self._joint_counts / max(self._window, 1)
+        self._joint_counts.fill(0)
         return shares

@@ -38,6 +38,9 @@ controller commands 0 V (clipped into the limits) and reports ERROR, and resumes
 measurements return (realtime only: in lockstep the simulated wire waits with the run, and a
 command sent then would answer a sample with other data). The watchdog is armed by the
 first measurement: before it, the controller publishes nothing.
+
+With ``joints`` set (a hand), the node controls every joint at once: joint_commands in joint
+order, references per joint by name on joint_references (``nodes.joints.controller``).
 """
 
 from __future__ import annotations
@@ -48,15 +51,17 @@ import sys
 from time import monotonic
 
 import numpy as np
+from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .joints.controller import JointsController
 from .measurement import read_reference, read_sample, read_weights
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import REFERENCE_QOS, SAMPLE_QOS
-from .schema import Param, SHARED
+from .schema import JOINTS, Param, SHARED
 from .settings import (
     CONTROL_PROFILE, CONTROLLER, describe, GUARD, guard_settings, loop_settings, MODEL,
     profile_defaults)
@@ -78,6 +83,7 @@ PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + CONTROLLER + (
     Param('weights_timeout', 0.5, 'lockstep: wall time waited for the weights or the stamped '
           'reference of a sample before saying so (the wait goes on)', 0.001, 60.0, unit='s'),
     Param('phi_min', DEFAULT_PHI_MIN, 'guard: floor on |Phi|', 1e-30, 1.0, read_only=True),
+    JOINTS,
 )
 
 
@@ -100,6 +106,48 @@ AWAITED = {AWAITING_WEIGHTS: (WEIGHTS, 'identifier'),
 """What a held sample may wait for (``LockstepSync.missing``): the topic and its publisher."""
 
 
+class Pause:
+    """
+    Lockstep: what a held sample waits for, said once per change (the log, /diagnostics).
+
+    ``waiting`` is '' while nothing waits, else what and from whom ("weights (identifier:
+    slow)"); ``gone`` whether one of those nodes has left the graph (ERROR). The controllers
+    of one joint and of several share it.
+    """
+
+    def __init__(self) -> None:
+        self.waiting = ''
+        self.gone = False
+
+    def say(self, node: Node, sync: LockstepSync, stats: LawStatistics, stamp: float) -> None:
+        """Say that a sample waits for its weights or reference (once per change); keep waiting."""
+        missing = sync.missing()
+        parts = []
+        gone = False
+        for what in missing:
+            topic, publisher = AWAITED[what]
+            publishers = node.count_publishers(topic)
+            gone = gone or publishers == 0
+            state = 'gone from the graph' if publishers == 0 else 'slow'
+            parts.append(f'{what} ({publisher}: {state})')
+        waiting = ', '.join(parts)
+        if waiting == self.waiting:
+            return
+        if not self.waiting:
+            if AWAITING_WEIGHTS in missing:
+                stats.stale_weights += 1
+            else:
+                stats.stale_references += 1
+        self.waiting = waiting
+        self.gone = gone
+        text = (f'lockstep paused at t = {stamp:.3f} s: waiting for the {waiting}; the sample '
+                'goes on with its own data only')
+        if gone:  # one call site per severity: rclpy refuses a change of it at one site
+            node.get_logger().error(text, throttle_duration_sec=1.0)
+        else:
+            node.get_logger().warning(text, throttle_duration_sec=1.0)
+
+
 class ControllerNode(ParameterizedNode):
     """The predictive controller (see the module docstring)."""
 
@@ -109,6 +157,10 @@ class ControllerNode(ParameterizedNode):
         super().__init__('controller', PARAMS,
                          lambda v: profile_defaults(v['control_profile']))
         v = self.values
+        self.pause = Pause()
+        if v['joints']:  # several joints: their work is nodes.joints.controller's
+            self.joints = JointsController(self, PARAMS, self.pause)
+            return
         self._dt = 1.0 / v['sample_rate']
         self.checks += [_limits_in_order, _band_in_order]
         self.check_values()
@@ -152,8 +204,6 @@ class ControllerNode(ParameterizedNode):
         self._previous_stamp = math.nan
         self._tripped = False
         self._sensor_fault = False
-        self._waiting = ''
-        self._waiting_gone = False
         self._bad_reported = 0
         self.stats = LawStatistics()
         self.watchdog_trips = 0
@@ -241,7 +291,7 @@ class ControllerNode(ParameterizedNode):
         action = self.front.observe(nanoseconds(sec, nanosec), position, effort)
         sync.hold(stamp, action, position)
         self._pending_since = self._received_at
-        self._waiting = ''
+        self.pause.waiting = ''
         if not self.lockstep or sync.ready():
             self._compute()
 
@@ -279,7 +329,7 @@ class ControllerNode(ParameterizedNode):
             return  # armed by the first measurement: before it, nothing is published
         now = monotonic()
         if pending is not None and now - self._pending_since > self.values['weights_timeout']:
-            self._say_waiting(pending[0])
+            self.pause.say(self, self.sync, self.stats, pending[0])
         if self.lockstep:
             return  # the simulated wire waits with the run: a command now would answer a sample
         if now - self._received_at > self.values['measurement_timeout']:
@@ -291,34 +341,6 @@ class ControllerNode(ParameterizedNode):
                     f'{self.law.safe_output:g} V')
             self._command.data = self.law.safe_output
             self._publisher.publish(self._command)
-
-    def _say_waiting(self, stamp: float) -> None:
-        """Lockstep: a sample waits for its weights or reference; say so, keep waiting."""
-        missing = self.sync.missing()
-        parts = []
-        gone = False
-        for what in missing:
-            topic, node = AWAITED[what]
-            publishers = self.count_publishers(topic)
-            gone = gone or publishers == 0
-            state = 'gone from the graph' if publishers == 0 else 'slow'
-            parts.append(f'{what} ({node}: {state})')
-        waiting = ', '.join(parts)
-        if waiting == self._waiting:
-            return
-        if not self._waiting:
-            if AWAITING_WEIGHTS in missing:
-                self.stats.stale_weights += 1
-            else:
-                self.stats.stale_references += 1
-        self._waiting = waiting
-        self._waiting_gone = gone
-        text = (f'lockstep paused at t = {stamp:.3f} s: waiting for the {waiting}; the sample '
-                'goes on with its own data only')
-        if gone:  # one call site per severity: rclpy refuses a change of it at one site
-            self.get_logger().error(text, throttle_duration_sec=1.0)
-        else:
-            self.get_logger().warning(text, throttle_duration_sec=1.0)
 
     # Diagnostics --------------------------------------------------------------------------
     def _report(self):
@@ -343,15 +365,15 @@ class ControllerNode(ParameterizedNode):
             'stuck sensor faults': self.guard.stuck_faults,
             'out-of-order samples': stats.out_of_order,
         }
-        if self._waiting:
-            values['waiting for'] = self._waiting
+        if self.pause.waiting:
+            values['waiting for'] = self.pause.waiting
         if self._tripped:
             return ERROR, 'no measurements: commanding the safe voltage', values
         if self._sensor_fault:
             return ERROR, f'sensor fault, commanding the safe voltage: {self.guard.reason}', values
-        if self._waiting:
-            level = ERROR if self._waiting_gone else WARN
-            return level, f'lockstep paused: waiting for the {self._waiting}', values
+        if self.pause.waiting:
+            level = ERROR if self.pause.gone else WARN
+            return level, f'lockstep paused: waiting for the {self.pause.waiting}', values
         if self.guard.bad_samples > self._bad_reported:
             self._bad_reported = self.guard.bad_samples
             return WARN, f'bad samples held: {self.guard.reason}', values

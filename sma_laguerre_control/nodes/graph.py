@@ -28,6 +28,8 @@ RIG_NODES = {
     'single_wire': ('recorder', 'identifier', 'controller', 'reference_generator', 'plant'),
     'antagonistic': ('recorder', 'identifier', 'controller', 'antagonistic_split',
                      'reference_generator', 'plant'),
+    'hand': ('recorder', 'identifier', 'controller', 'antagonistic_split',
+             'reference_generator', 'plant'),
 }
 """The executables of each rig's graph, in start order (the plant last)."""
 

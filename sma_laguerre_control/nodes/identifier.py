@@ -18,6 +18,9 @@ an a-priori error beyond ``identification_error_bound`` is skipped too (counted 
 /diagnostics). The objects are the offline loop's (``loop.make_front``,
 ``loop.make_identifier``), built from the same ``LoopSettings`` and ``GuardSettings``
 (``settings.loop_settings``, ``settings.guard_settings``).
+
+With ``joints`` set (a hand), the node identifies every joint at once, one message per sample
+for all of them (``nodes.joints.identifier``).
 """
 
 from __future__ import annotations
@@ -33,11 +36,12 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import Trigger
 
 from .diagnostics import Diagnostics, ERROR, OK, WARN
+from .joints.identifier import JointsIdentifier
 from .measurement import read_sample
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for
 from .qos import SAMPLE_QOS
-from .schema import SHARED
+from .schema import JOINTS, SHARED
 from .settings import (
     CONTROL_PROFILE, describe, GUARD, guard_settings, IDENTIFIER, loop_settings, MODEL,
     profile_defaults)
@@ -46,7 +50,7 @@ from ..contract import (
     weights_dimension, WEIGHTS_OFFSET)
 from ..core.loop import make_front, make_identifier, RETUNABLE, sign_constraint
 
-PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + IDENTIFIER
+PARAMS = (CONTROL_PROFILE,) + SHARED + MODEL + GUARD + IDENTIFIER + (JOINTS,)
 
 
 class IdentifierNode(ParameterizedNode):
@@ -58,6 +62,9 @@ class IdentifierNode(ParameterizedNode):
         super().__init__('identifier', PARAMS,
                          lambda v: profile_defaults(v['control_profile']))
         v = self.values
+        if v['joints']:  # several joints: their work is nodes.joints.identifier's
+            self.joints = JointsIdentifier(self, PARAMS)
+            return
         self._dt = 1.0 / v['sample_rate']
         try:
             self.settings = loop_settings(v)

@@ -119,6 +119,13 @@ class JointStateBytes:
             _DOUBLE.pack_into(buffer, self._effort, effort)
         return bytes(buffer)
 
+    def pack_positions(self, sec: int, nanosec: int, positions: Sequence[float]) -> bytes:
+        """Return the bytes with this stamp and the K positions (a template of positions only)."""
+        buffer = self._buffer
+        _STAMP.pack_into(buffer, 4, sec, nanosec)
+        self._array.pack_into(buffer, self._position, *positions)
+        return bytes(buffer)
+
     def pack_joints(self, sec: int, nanosec: int, positions: Sequence[float],
                     velocities: Sequence[float], efforts: Sequence[float]) -> bytes:
         """

@@ -73,16 +73,18 @@ from std_msgs.msg import Header
 from .diagnostics import Diagnostics, OK, WARN
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
-from .schema import Param
+from .schema import JOINTS, Param
 from ..contract import (
-    CLOCK, header_stamp, MEASUREMENT, nanoseconds, PROGRESS, RECORDED, RECORDED_OPTIONAL)
+    CLOCK, header_stamp, MEASUREMENT, nanoseconds, PROGRESS, RECORDED, RECORDED_JOINTS,
+    RECORDED_JOINTS_OPTIONAL, RECORDED_OPTIONAL)
 
 DEFAULT_TOPICS = list(RECORDED)
 PARAMS = (
-    Param('topics', DEFAULT_TOPICS, 'topics to record (relative names: in the namespace)',
-          read_only=True),
+    Param('topics', DEFAULT_TOPICS, 'topics to record (relative names: in the namespace); the '
+          'default with joints set: the topics of several joints', read_only=True),
     Param('output', '', 'bag directory to create; empty: runs/bag_<date>_<time>', read_only=True),
     Param('storage', 'mcap', 'mcap or sqlite3', choices=('mcap', 'sqlite3'), read_only=True),
+    JOINTS,
 )
 HISTORY_DEPTH = 2000
 """Messages each subscription keeps while the recorder is behind (see the module docstring)."""
@@ -235,8 +237,12 @@ class RecorderNode(ParameterizedNode):
         _sync_directory(path)
         self._syncer = Syncer()
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._wanted = {self.resolve_topic_name(t): t for t in v['topics']}
-        self._optional = RECORDED_OPTIONAL if list(v['topics']) == DEFAULT_TOPICS else frozenset()
+        topics, optional = list(v['topics']), frozenset[str]()
+        if topics == DEFAULT_TOPICS:  # the default: one joint's topics, or several joints'
+            topics, optional = ((list(RECORDED_JOINTS), RECORDED_JOINTS_OPTIONAL) if v['joints']
+                                else (topics, RECORDED_OPTIONAL))
+        self._wanted = {self.resolve_topic_name(t): t for t in topics}
+        self._optional = optional
         self._connections: dict[str, Any] = {}
         self._raw_subscriptions: list[Any] = []
         self.counts: dict[str, int] = {}

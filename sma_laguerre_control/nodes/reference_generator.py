@@ -18,6 +18,9 @@ Profiles: ``variable_steps`` (the paper-style protocol, default), ``sine``, ``ch
 logarithmic sweep, 0.01 to 0.2 Hz), any file of sim/references or a path; or a list of steps
 given as ``levels`` with ``step_duration``. ``scale`` and ``offset`` adapt a protocol to a rig
 (rig B: scaled and shifted so that both wires work).
+
+With ``joints`` set (a hand), ``profile`` names a joints reference file and the node publishes
+every joint's reference at once on joint_references (``nodes.joints.reference``).
 """
 
 from __future__ import annotations
@@ -29,11 +32,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from .diagnostics import Diagnostics, OK
+from .joints.reference import JointsReferenceGenerator
 from .measurement import JointStateBytes
 from .parameters import ConfigurationError, ParameterizedNode
 from .process import main_for, wall_timer
 from .qos import LATCHED_QOS, SAMPLE_QOS
-from .schema import Param, SHARED
+from .schema import JOINTS, Param, SHARED
 from ..contract import (
     header_stamp, MEASUREMENT, nanoseconds, REFERENCE, REFERENCE_STAMPED, seconds)
 from ..scenario.files import ScenarioError
@@ -49,6 +53,7 @@ PARAMS = (
     Param('scale', 1.0, 'reference = scale * profile + offset', -100.0, 100.0, read_only=True),
     Param('offset', 0.0, 'reference = scale * profile + offset', -0.1, 0.1, read_only=True,
           unit='m'),
+    JOINTS,
 ) + SHARED
 
 
@@ -60,6 +65,9 @@ class ReferenceGeneratorNode(ParameterizedNode):
     def __init__(self) -> None:
         super().__init__('reference_generator', PARAMS)
         v = self.values
+        if v['joints']:  # several joints: their work is nodes.joints.reference's
+            self.joints = JointsReferenceGenerator(self)
+            return
         try:
             if list(v['levels']) != [0.0]:
                 profile = ReferenceProfile('steps', levels=list(v['levels']),

@@ -163,10 +163,12 @@ class JointsReference:
     Joint k follows ``profiles[k]`` (already scaled and shifted) from ``delays[k]`` seconds on,
     and holds ``rests[k]`` before: so that the joints of a hand step at times of their own.
     ``values(t, out)`` writes every joint's reference at t into ``out`` (no allocation).
+    ``length`` caps the protocol (None: the longest joint's delay and profile).
     """
 
     def __init__(self, joints: list[str], profiles: list[ReferenceProfile],
-                 delays: list[float], rests: list[float], name: str = '') -> None:
+                 delays: list[float], rests: list[float], name: str = '',
+                 length: float | None = None) -> None:
         if not joints or not len(joints) == len(profiles) == len(delays) == len(rests):
             raise ScenarioError('a joints reference needs one profile, delay and rest per joint')
         self.joints = list(joints)
@@ -174,10 +176,13 @@ class JointsReference:
         self.delays = [float(d) for d in delays]
         self.rests = [float(r) for r in rests]
         self.name = name
+        self.length = None if length is None else float(length)
 
     @property
     def duration(self) -> float:
-        """Return the protocol's length, s: the longest joint's delay and profile."""
+        """Return the protocol's length, s: ``length``, else the longest delay and profile."""
+        if self.length is not None:
+            return self.length
         return max(d + p.duration for d, p in zip(self.delays, self.profiles))
 
     def value(self, joint: int, t: float) -> float:
@@ -200,13 +205,16 @@ def load_joints_reference(name: str | os.PathLike[str],
     A file of ``kind: joints_reference`` lists, under ``joints``, each joint by name in the
     hand's order: ``profile`` (a reference file of sim/references, or a path), and optionally
     ``scale`` (1) and ``offset`` (0 m), which adapt it (value = scale * profile + offset),
-    ``delay`` (0 s: when the joint starts its profile) and ``rest`` (0 m: its reference
-    before). Errors name the file, the joint and the key.
+    ``delay`` (0 s: when the joint starts its profile) and ``rest`` (m: its reference
+    before; by default the profile's first value, so that the start is no step); at the top,
+    ``duration`` (s, optional) caps the protocol. Errors name the file, the joint and the key.
     """
     path, document = read_document(name, 'references', 'joints_reference', sim)
     for key in document:
-        if key not in ('kind', 'description', 'source', 'joints'):
+        if key not in ('kind', 'description', 'source', 'joints', 'duration'):
             raise ScenarioError(f'{path}: unknown key {key!r} for a joints reference')
+    length = (checked_number(path, 'duration', document['duration'], Spec('s', 1e-3, 1e5))
+              if 'duration' in document else None)
     entries = document.get('joints')
     if not isinstance(entries, dict) or not entries:
         raise ScenarioError(f'{path}: joints must map each joint name to its profile')
@@ -232,5 +240,5 @@ def load_joints_reference(name: str | os.PathLike[str],
         joints.append(str(joint))
         profiles.append(profile.scaled(numbers.get('scale', 1.0), numbers.get('offset', 0.0)))
         delays.append(numbers.get('delay', 0.0))
-        rests.append(numbers.get('rest', 0.0))
-    return JointsReference(joints, profiles, delays, rests, name=path.stem)
+        rests.append(numbers.get('rest', profiles[-1].value(0.0)))
+    return JointsReference(joints, profiles, delays, rests, name=path.stem, length=length)
