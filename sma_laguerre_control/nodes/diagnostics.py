@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from time import monotonic
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -45,7 +46,27 @@ class Diagnostics:
         self._name = f'{node.get_name()}'
         self._hardware = node.get_fully_qualified_name()
         self._publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self._period = period
         self._timer = wall_timer(node, period, self.publish)
+        self._due: float | None = None  # ``publish_from_loop``: when the next is due
+
+    def publish_from_loop(self) -> None:
+        """
+        Publish from the caller's loop from now on, not from the timer (``publish_if_due``).
+
+        A realtime plant calls ``publish_if_due`` right after a tick, when the period has the
+        most time left: a hand's statuses take about a millisecond to make and send, which
+        the timer, firing at any moment, would put in front of the next tick (a late tick a
+        second).
+        """
+        self._node.destroy_timer(self._timer)
+        self._due = monotonic()
+
+    def publish_if_due(self, now: float) -> None:
+        """Publish if a period has passed since the last (``publish_from_loop``)."""
+        if self._due is not None and now >= self._due:
+            self._due = now + self._period
+            self.publish()
 
     def _status(self, name: str, report: Report) -> DiagnosticStatus:
         level, message, values = report

@@ -42,6 +42,7 @@ from .hand import HandSimulation, joint_reports
 from .lockstep import Lockstep
 from .output import SampleOutput, self_sensor
 from .parameters import ENVIRONMENT, environment, PARAMS, SAFETY
+from .realtime import Realtime
 from .serial import Serial
 from .simulation import Simulation
 from .state import Backend, PlantState
@@ -124,6 +125,10 @@ class PlantNode(ParameterizedNode):
             self, partial(report, self.state, self.backend, self.lockstep),
             joints=partial(joint_reports, self.state, actuator)
             if isinstance(actuator, Hand) else None)
+        realtime = getattr(self.backend, 'realtime', None)
+        if isinstance(realtime, Realtime):  # the statuses right after a tick, not at any moment
+            self._diagnostics.publish_from_loop()
+            realtime.after_tick = self._diagnostics.publish_if_due
         where = (f'the board on {v["serial_port"]}' if v['backend'] == 'serial'
                  else 'simulated')
         self.get_logger().info(f'{rig.name} ({rig.path}), {where}, in {v["time_mode"]} mode at '

@@ -37,6 +37,9 @@ class Realtime:
         self._start_wall_ns = 0
         self._last_tick: float | None = None
         self._done = False
+        self.after_tick: Callable[[float], None] | None = None
+        """Called with the time right after each tick, when the period has the most time left
+        (the plant's /diagnostics: ``Diagnostics.publish_if_due``)."""
 
     def stamp_ns(self) -> int:
         """Return the stamp of the current sample: the start's wall time plus k periods."""
@@ -61,6 +64,8 @@ class Realtime:
                     return
                 continue
             self.tick()
+            if self.after_tick is not None:
+                self.after_tick(monotonic())
             if not spin_once(executor, 0.0):
                 return
 
