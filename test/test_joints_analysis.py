@@ -521,3 +521,38 @@ def test_references_with_other_padding_bytes_are_read_raw_as_the_samples(tmp_pat
     for k, name in enumerate(JOINTS[:3]):
         np.testing.assert_array_equal(hand.joints[name].reference, refs[k])
         np.testing.assert_array_equal(hand.joints[name].output, outputs[k])
+
+
+@pytest.mark.slow
+def test_a_hand_file_gives_each_wire_its_resistance_and_each_joint_its_model(
+        tmp_path, capsys, monkeypatch):
+    """--rig hand: R of each of its wires, and each joint's tuned model (config/hand.yaml's)."""
+    from sma_laguerre_control.experiments import runs
+    from sma_laguerre_control.scenario import load_hand
+    path = write_bag(tmp_path / 'bag', hand_messages(5, 'stamped'))
+    used = []
+    original = analyze.model_settings
+
+    def spy(args, order):
+        used.append((args.pole_time_constant, args.static_gain, args.model_period))
+        return original(args, order)
+    monkeypatch.setattr(analyze, 'model_settings', spy)
+    report = tmp_path / 'hand.json'
+    assert analyze.main([str(path), '--rig', 'hand', '--json', str(report)]) == 0
+    out = capsys.readouterr().out
+    tuning = runs.tuned_hand(load_hand('hand'))
+    assert used == [(tuning.joint_settings(name)['laguerre_time_constant'],
+                     tuning.joint_settings(name)['static_gain'], tuning.model_period)
+                    for name in JOINTS]
+    assert len(set(used)) == 5  # every finger its own
+    circuits = [w.resistance_martensite + w.lead_resistance
+                for w in load_hand('hand').wire_parameters]
+    energy = json.loads(report.read_text())['energy']
+    held = (SECONDS - DT) - 30e-9
+    assert energy['per_wire'] == pytest.approx(
+        [v ** 2 / r * held for v, r in zip([LEFT, RIGHT] * 5, circuits)])
+    assert 'R of each wire of hand' in out
+    # a model option given wins over the hand's
+    used.clear()
+    assert analyze.main([str(path), '--rig', 'hand', '--pole-time-constant', '3.0']) == 0
+    assert {u[0] for u in used} == {3.0}

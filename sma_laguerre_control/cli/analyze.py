@@ -68,6 +68,7 @@ from .. import analysis, contract
 from ..core.loop import LoopSettings, make_model, profile, PROFILES, sign_shares
 from ..core.model_input import ModelInput
 from ..scenario.files import ScenarioError
+from ..scenario.hands import HandRig
 from ..scenario.rigs import Rig
 from ..text import one_line
 
@@ -118,7 +119,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                              '-3 3 when the command goes negative)')
     parser.add_argument('--rig', default='single_wire', metavar='NAME_OR_FILE',
                         help='the rig of the run (sim/rigs name or rig file): its resistance '
-                             'gives the energy (default: %(default)s)')
+                             'gives the energy; a hand file (for a bag of several joints): '
+                             "each wire's resistance, and each joint's tuned model for the "
+                             'identification error (default: %(default)s)')
     parser.add_argument('--json', type=Path, metavar='FILE', help='write the criteria as JSON')
     parser.add_argument('--plots', type=Path, metavar='DIR', help='write PNG plots')
     parser.add_argument('--figure', type=Path, metavar='FILE',
@@ -344,7 +347,7 @@ def worst_joints(means: dict[str, analysis.Means],
 
 
 def hand_energy(hand: analysis.HandSignals, joints: tuple[str, ...],
-                rig: Rig) -> dict[str, Any] | None:
+                rig: Rig | HandRig) -> dict[str, Any] | None:
     """
     Print the hand's electrical energy and that of each joint analysed; return its JSON form.
 
@@ -352,14 +355,26 @@ def hand_energy(hand: analysis.HandSignals, joints: tuple[str, ...],
     the bag has it (``analysis.wire_energy``: each wire's V^2 / R over the periods its voltage
     holds), a joint's that of its wires (its share of them in wire order); else from each
     joint's applied effort (``analysis.electrical_energy``), which counts one wire of a joint
-    at a time. R: the circuit resistance of ``--rig``, for every wire.
+    at a time. R: the circuit resistance of ``--rig``, for every wire; of each wire of a hand
+    file (from wire_voltages, whose wires are the hand's).
     """
-    circuit, lead = resistances(rig)
-    how = (f'V^2 / R, R = {circuit:g} ohm for every wire ({rig.name}: the cold wire '
-           f'{circuit - lead:g} plus {lead:g} of leads; no hand rig file is read)')
+    circuits: float | np.ndarray
+    if isinstance(rig, HandRig):
+        circuits = np.array([w.resistance_martensite + w.lead_resistance
+                             for w in rig.wire_parameters])
+        circuit = float(circuits[0])
+        how = (f'V^2 / R, R of each wire of {rig.name} ({np.min(circuits):g} to '
+               f'{np.max(circuits):g} ohm: its cold wire plus its leads)')
+    else:
+        circuit, lead = resistances(rig)
+        circuits = circuit
+        how = (f'V^2 / R, R = {circuit:g} ohm for every wire ({rig.name}: the cold wire '
+               f'{circuit - lead:g} plus {lead:g} of leads; no hand rig file is read)')
     count = len(hand.names)
     if hand.wire_voltages is not None and hand.wire_time is not None and hand.wire_time.size:
-        energy = analysis.wire_energy(hand.time, hand.wire_time, hand.wire_voltages, circuit)
+        if isinstance(rig, HandRig) and hand.wire_voltages.shape[1] != len(rig.wires):
+            circuits = circuit  # not the hand's wires: one R for every wire, as for a rig
+        energy = analysis.wire_energy(hand.time, hand.wire_time, hand.wire_voltages, circuits)
         wires = hand.wire_voltages.shape[1]
         per_joint: dict[str, float | None] = dict.fromkeys(joints)
         if wires % count == 0:
@@ -392,7 +407,29 @@ def hand_energy(hand: analysis.HandSignals, joints: tuple[str, ...],
             'skipped': skipped, 'joints': shown, 'rig': str(rig.path)}
 
 
-def report_joints(args: argparse.Namespace, hand: analysis.HandSignals, rig: Rig) -> int:
+def joint_model_args(args: argparse.Namespace, rig: Rig | HandRig,
+                     name: str) -> argparse.Namespace:
+    """
+    Return the options of one joint's model: a hand file's tuned settings for the joint.
+
+    With ``--rig`` a hand file, the robust profile and no model option given, the joint's
+    Laguerre time constant, static gain and the hand's model period are what ``tune`` gives
+    (``runs.tuned_hand``: what config/hand.yaml holds, test_hand); else the options as given.
+    """
+    given = (args.pole, args.pole_time_constant, args.model_period, args.static_gain)
+    if (not isinstance(rig, HandRig) or args.profile != 'robust'
+            or any(v is not None for v in given) or name not in rig.joint_names):
+        return args
+    from ..experiments.runs import tuned_hand
+    tuned = tuned_hand(rig).joint_settings(name)
+    return argparse.Namespace(**{**vars(args),
+                                 'pole_time_constant': tuned['laguerre_time_constant'],
+                                 'model_period': tuned['model_period'],
+                                 'static_gain': tuned['static_gain']})
+
+
+def report_joints(args: argparse.Namespace, hand: analysis.HandSignals,
+                  rig: Rig | HandRig) -> int:
     """Print (and write) what a bag of several joints gives; return the exit code."""
     time = hand.time
     joints = tuple(name for name in hand.names if not args.joints or name in args.joints)
@@ -429,7 +466,7 @@ def report_joints(args: argparse.Namespace, hand: analysis.HandSignals, rig: Rig
         if np.isfinite(command).any():
             print(f'control signal within [{np.nanmin(command):.3f}, '
                   f'{np.nanmax(command):.3f}] V')
-        errors[name], _ = model_checks(args, signals, False)
+        errors[name], _ = model_checks(joint_model_args(args, rig, name), signals, False)
         entry: dict[str, Any] = {'steps': [], 'mean': None,
                                  'refused_references': signals.refused_references}
         if signals.reference is None:
@@ -505,7 +542,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except cli.UsageError as error:
         return cli.fail('analyze', error)
     try:
-        rig = cli.load_rig(args.rig)
+        rig = cli.load_any_rig(args.rig)
     except ScenarioError as error:
         return cli.fail('analyze', f'--rig: {error}')
     names, topics = analysis.bag_joints(args.bag, args.namespace, args.measurement_topic)
@@ -529,10 +566,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         joints = ', '.join(hand.names if hand is not None else names) or 'none named'
         return cli.fail('analyze', f'--joint {unknown[0]}: not a joint of {args.bag} (its '
                                    f'joints: {joints})')
+    if hand is None and isinstance(rig, HandRig):
+        return cli.fail('analyze', f'--rig {args.rig}: a hand ({rig.path}); {args.bag} holds '
+                                   'one joint: give its rig')
     try:
         if hand is not None:
             return report_joints(args, hand, rig)
-        return report(args, signals, rig)
+        return report(args, signals, cast(Rig, rig))
     except OSError as error:  # --json or --plots where nothing can be written
         return cli.fail('analyze', cli.os_error(error))
     except (ValueError, ArithmeticError) as error:  # data no criteria can be computed from
