@@ -51,7 +51,11 @@ bench: $(STAMP)
 	$(REALTIME) --recorder --json $(BENCH_RUNS)/realtime_separate_recorder.json
 	$(REALTIME) --recorder --processes plant-apart --json $(BENCH_RUNS)/realtime_apart_recorder.json
 	$(REALTIME) --recorder --processes composed --json $(BENCH_RUNS)/realtime_composed_recorder.json
-	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol --json $(BENCH_RUNS)/lockstep.json
+	$(REALTIME) --rig hand --recorder --json $(BENCH_RUNS)/realtime_hand_separate_recorder.json
+	$(REALTIME) --rig hand --recorder --processes plant-apart \
+		--json $(BENCH_RUNS)/realtime_hand_apart_recorder.json
+	$(ROS_ENV) $(BIN)/python bench/bench_lockstep.py --protocol --hand \
+		--json $(BENCH_RUNS)/lockstep.json
 	$(BIN)/python bench/bench_core.py --probe --json $(BENCH_RUNS)/probe_end.json
 	$(BIN)/python bench/page.py --out docs/benchmarks.md $(BENCH_RUNS)
 

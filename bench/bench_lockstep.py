@@ -9,6 +9,9 @@ sample. ``SMA_EXECUTOR=single`` measures the SingleThreadedExecutor instead.
 
 ``--protocol`` then runs the whole 240 s protocol on rig A, composed, without and with the
 recorder, and prints its wall time (the target: under 80 s, three times real time).
+``--hand`` runs the hand's 240 s protocol (five joints, ten wires, config/hand.yaml) composed
+with the recorder, prints its wall time (the target: under 240 s) and whether every sample of
+every joint is the offline hand loop's (``experiments.hands.run_hand``), to the bit.
 ``--json FILE`` also writes the figures to FILE (bench/common.py).
 """
 
@@ -30,9 +33,9 @@ def graph_nodes(rig: str, recorder: bool) -> list[str]:
     return [n for n in RIG_NODES[rig] if recorder or n != 'recorder']
 
 
-def run(rig, recorder, composed, duration, domain):
+def run(rig, recorder, composed, duration, domain, folder=None):
     """Return the wall time of one lockstep run, s (less the start delay)."""
-    folder = Path(tempfile.mkdtemp(prefix='bench_lockstep_'))
+    folder = folder or Path(tempfile.mkdtemp(prefix='bench_lockstep_'))
     names = graph_nodes(rig, recorder)
     listeners = len([n for n in names if n in ('recorder', 'identifier', 'controller',
                                                'reference_generator')])
@@ -71,6 +74,9 @@ def main():
                         help='also the whole protocol on rig A, composed (about 3 minutes)')
     parser.add_argument('--only-protocol', action='store_true',
                         help='the whole protocol only')
+    parser.add_argument('--hand', action='store_true',
+                        help="also the hand's protocol, composed, with the recorder (about 5 "
+                             'minutes, the offline comparison included)')
     common.add_json_option(parser)
     args = parser.parse_args()
     started = common.now()
@@ -110,7 +116,38 @@ def main():
                 'nodes': graph_nodes('single_wire', recorder), 'processes': 'composed',
                 'wall_s': wall, 'ms_per_sample': 1e3 * wall / (seconds * 1000 + 1),
                 'times_real_time': seconds / wall})
+    if args.hand:
+        results['hand_protocol'] = hand_protocol(domain)
     common.write_json(args.json, 'lockstep', started, results)
+
+
+def hand_protocol(domain):
+    """Run the hand's protocol in lockstep, composed, recorded; compare it with offline."""
+    import numpy as np
+    from sma_laguerre_control import analysis
+    from sma_laguerre_control.experiments.hands import run_hand
+    from sma_laguerre_control.scenario.references import load_joints_reference
+    seconds = load_joints_reference('hand_steps').duration
+    folder = Path(tempfile.mkdtemp(prefix='bench_lockstep_hand_'))
+    print(f"the hand's protocol ({seconds:g} s simulated, 5 joints, 10 wires), composed, with "
+          'the recorder:', flush=True)
+    wall = run('hand', True, True, seconds, domain, folder)
+    hand = analysis.read_joints(folder / 'bag')
+    offline = run_hand(duration=seconds)
+    n = offline.output.shape[0]
+    equal = hand.time.size == n + 1 and all(
+        np.array_equal(hand.joints[name].output[:n], offline.output[:, k])
+        and np.array_equal(hand.joints[name].applied[1:], offline.command[:, k])
+        and np.array_equal(hand.joints[name].weights[:n], offline.weights[:, k])
+        for k, name in enumerate(hand.names))
+    print(f'  {wall:.1f} s of wall time ({seconds / wall:.2f} x real time, '
+          f'{1e3 * wall / (seconds * 1000 + 1):.3f} ms per sample); every sample of every joint '
+          f'the offline hand loop\'s, to the bit: {"yes" if equal else "NO"}', flush=True)
+    return {'rig': 'hand', 'recorder': True, 'nodes': graph_nodes('hand', True),
+            'processes': 'composed', 'simulated_s': seconds, 'wall_s': wall,
+            'ms_per_sample': 1e3 * wall / (seconds * 1000 + 1),
+            'times_real_time': seconds / wall, 'bit_for_bit': bool(equal),
+            'samples': int(hand.time.size)}
 
 
 if __name__ == '__main__':

@@ -2,8 +2,9 @@
 Benchmark: the node graph in realtime mode at 1 kHz, on this machine.
 
 Starts rig A's graph (identifier, controller, reference_generator, plant; with ``--recorder``
-the recorder too) on an isolated domain, lets the plant run ``--seconds`` of wall time (its
-``duration``), and prints:
+the recorder too), or with ``--rig hand`` the hand's (config/hand.yaml: five joints, ten
+wires, the antagonistic_split too), on an isolated domain, lets the plant run ``--seconds``
+of wall time (its ``duration``), and prints:
 
 - the plant's late ticks (a timer firing that found more than one sample period elapsed) and
   missed periods (the periods it integrated over without publishing a sample), achieved rate
@@ -12,7 +13,7 @@ the recorder too) on an isolated domain, lets the plant run ``--seconds`` of wal
 - with the recorder: the samples in the bag against the samples the plant published (a gap
   in the bag's sample stamps that the plant did not miss is a sample the recorder lost);
 - CPU per process (user + system time over the run, in % of one core): per node with
-  ``--processes separate``.
+  ``--processes separate``, and the whole graph's.
 
 ``--processes``: ``separate`` (one process per node, as ``ros2 run``), ``composed`` (all in one
 process on one executor), or ``plant-apart`` (the plant alone, the others composed).
@@ -32,7 +33,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from sma_laguerre_control.nodes.graph import Graph
+from sma_laguerre_control.contract import header_stamp, nanoseconds
+from sma_laguerre_control.nodes.graph import Graph, RIG_NODES
 
 NODES = ('recorder', 'identifier', 'controller', 'reference_generator', 'plant')
 TICKS = os.sysconf('SC_CLK_TCK')
@@ -48,14 +50,15 @@ def cpu_seconds(pid):
 
 
 def bag_samples(bag):
-    """Return the joint_states sample stamps in a bag, ns, sorted."""
+    """Return the joint_states sample stamps in a bag, ns, sorted (read raw: any joints)."""
     from rosbags.highlevel import AnyReader
     stamps = []
     with AnyReader([bag]) as reader:
         wanted = [c for c in reader.connections if c.topic == '/joint_states']
-        for connection, _, raw in reader.messages(connections=wanted):
-            message = reader.deserialize(raw, connection.msgtype)
-            stamps.append(message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec)
+        for _, _, raw in reader.messages(connections=wanted):
+            stamp = header_stamp(bytes(raw))
+            if stamp is not None:
+                stamps.append(nanoseconds(*stamp))
     return sorted(stamps)
 
 
@@ -69,6 +72,8 @@ def main() -> None:
                         default='separate')
     parser.add_argument('--domain-id', type=int, default=130)
     parser.add_argument('--profile', choices=('robust', 'paper'), default='robust')
+    parser.add_argument('--rig', choices=('single_wire', 'hand'), default='single_wire',
+                        help="rig A's graph, or the hand's (five joints, ten wires)")
     parser.add_argument('--criteria', action='store_true',
                         help='record, analyse, and compare with the offline loop')
     common.add_json_option(parser)
@@ -78,11 +83,14 @@ def main() -> None:
     bag = folder / 'bag'
     if args.criteria:
         args.recorder = True
+        if args.rig != 'single_wire':
+            parser.error('--criteria: rig A only')
     latest = {}
-    files = [Graph.config('single_wire')]
+    files = [Graph.config(args.rig)]
     if args.profile == 'paper':
         files.append(Graph.config('paper'))
-    nodes = {name: {} for name in NODES if args.recorder or name != 'recorder'}
+    graph_nodes = NODES if args.rig == 'single_wire' else RIG_NODES[args.rig]
+    nodes = {name: {} for name in graph_nodes if args.recorder or name != 'recorder'}
     if args.recorder:
         nodes['recorder'] = {'output': str(bag)}
     nodes['plant'] = {'duration': args.seconds}
@@ -137,7 +145,8 @@ def main() -> None:
     missed = int(plant_status.get('missed samples', 0))
     late = int(plant_status.get('late samples', 0))
     ticks = samples - missed
-    print(f'realtime, rig A, {args.seconds:g} s{" with recorder" if args.recorder else ""}, '
+    rig = 'rig A' if args.rig == 'single_wire' else 'the hand (5 joints, 10 wires)'
+    print(f'realtime, {rig}, {args.seconds:g} s{" with recorder" if args.recorder else ""}, '
           f'{args.processes}:')
     print(f'  plant: {samples} sample periods, {ticks} published '
           f'({plant_status.get("achieved rate Hz")} per s); late ticks {late} '
@@ -150,11 +159,13 @@ def main() -> None:
           f'worst seen {worst_latency * 1e6:.0f} us')
     cpu_percent = {label: 100 * (cpu[label] - start_cpu[label]) / wall
                    for label in cpu if cpu[label] is not None and start_cpu[label] is not None}
+    total = sum(cpu_percent.values())
     print('  CPU over the run (% of one core): ' + ', '.join(
-        f'{label} {value:.0f}' for label, value in cpu_percent.items()))
+        f'{label} {value:.0f}' for label, value in cpu_percent.items())
+        + f'; the graph {total:.0f}')
     results = {
         'seconds': args.seconds, 'processes': args.processes, 'recorder': args.recorder,
-        'profile': args.profile,
+        'profile': args.profile, 'rig': args.rig, 'cpu_percent_total': total,
         'plant': {'sample_periods': samples, 'published': ticks,
                   'achieved_rate_hz': number(plant_status.get('achieved rate Hz')),
                   'late_ticks': late, 'late_ticks_percent': 100 * late / max(ticks, 1),

@@ -33,13 +33,14 @@ SINGLE = ('core', 'plant', 'blas', 'lockstep')
 PROBES = 2
 """The host-speed probes of ``make bench``: one at the start of the run, one at the end."""
 
-REALTIME_RUNS = (('separate', False), ('separate', True), ('plant-apart', True),
-                 ('composed', True))
-"""The realtime runs of ``make bench``: (``--processes``, ``--recorder``)."""
+REALTIME_RUNS = (('single_wire', 'separate', False), ('single_wire', 'separate', True),
+                 ('single_wire', 'plant-apart', True), ('single_wire', 'composed', True),
+                 ('hand', 'separate', True), ('hand', 'plant-apart', True))
+"""The realtime runs of ``make bench``: (``--rig``, ``--processes``, ``--recorder``)."""
 
 PROCESSES = {'separate': 'separate processes', 'plant-apart': 'the plant apart, the others '
              'composed', 'composed': 'all composed in one process'}
-RIGS = {'single_wire': 'rig A', 'antagonistic': 'rig B'}
+RIGS = {'single_wire': 'rig A', 'antagonistic': 'rig B', 'hand': 'the hand (10 wires)'}
 CRITERIA = ('MO_percent', 'MST_s', 'MSSE_percent', 'MOS_percent')
 Record = dict[str, Any]
 
@@ -95,15 +96,17 @@ def started(record: Record) -> datetime:
     return datetime.fromisoformat(record['started'])
 
 
-def realtime_key(record: Record) -> tuple[str, bool]:
-    """Return a realtime run's (--processes, --recorder)."""
-    return record['results']['processes'], bool(record['results']['recorder'])
+def realtime_key(record: Record) -> tuple[str, str, bool]:
+    """Return a realtime run's (--rig, --processes, --recorder)."""
+    r = record['results']
+    return r.get('rig', 'single_wire'), r['processes'], bool(r['recorder'])
 
 
-def realtime_label(key: tuple[str, bool]) -> str:
+def realtime_label(key: tuple[str, str, bool]) -> str:
     """Return the options of a realtime run, as on the command line."""
-    processes, recorder = key
-    return f'realtime --processes {processes}' + (' --recorder' if recorder else '')
+    rig, processes, recorder = key
+    return ('realtime' + (f' --rig {rig}' if rig != 'single_wire' else '')
+            + f' --processes {processes}' + (' --recorder' if recorder else ''))
 
 
 def collect(records: dict[Path, Record]) -> Results:
@@ -347,7 +350,8 @@ def realtime_row(record: Record) -> list[str]:
     r = record['results']
     plant, controller = r['plant'], r['controller']
     bag = r.get('bag')
-    graph = (f'rig A, {"with" if r["recorder"] else "without"} the recorder, '
+    rig = 'the hand (5 joints, 10 wires)' if r.get('rig') == 'hand' else 'rig A'
+    graph = (f'{rig}, {"with" if r["recorder"] else "without"} the recorder, '
              f'{PROCESSES.get(r["processes"], r["processes"])}')
     if r.get('profile', 'robust') != 'robust':
         graph += f', profile {r["profile"]}'
@@ -358,7 +362,9 @@ def realtime_row(record: Record) -> list[str]:
             f'{fmt(controller["latency_mean_us"], 0)} / {fmt(controller["latency_worst_us"], 0)}',
             str(controller['missed_samples']), lost,
             ', '.join(f'{label} {value:.0f}'
-                      for label, value in r['cpu_percent_of_one_core'].items())]
+                      for label, value in r['cpu_percent_of_one_core'].items())
+            + (f'; the graph {r["cpu_percent_total"]:.0f}' if 'cpu_percent_total' in r
+               and len(r['cpu_percent_of_one_core']) > 1 else '')]
 
 
 def realtime_section(records: list[Record]) -> list[str]:
@@ -369,7 +375,10 @@ def realtime_section(records: list[Record]) -> list[str]:
     return [
         '## Realtime at 1 kHz (`bench/bench_realtime.py`)', '',
         "Rig A's graph (identifier, controller, reference_generator and plant, and the "
-        'recorder where the row says so) in realtime mode with the robust profile, on a ROS '
+        "recorder where the row says so), and the hand's (config/hand.yaml: five joints, ten "
+        'wires, the antagonistic_split too; its targets: under 0.05 % late ticks, no sample '
+        'lost by the recorder, the graph under 150 % of one core), '
+        'in realtime mode with the robust profile, on a ROS '
         f'domain of its own; the plant runs {seconds} s of wall time and the figures are its '
         "and the controller's final /diagnostics. Late ticks: ticks of the plant's loop that "
         'find more than one sample period elapsed. Missed periods: the periods the plant '
@@ -422,6 +431,16 @@ def lockstep_section(record: Record) -> list[str]:
                        ([graph_label(run), fmt(run['wall_s'], 1),
                          fmt(run['times_real_time']), fmt(run['ms_per_sample'], 3)]
                         for run in r['protocol']))
+    hand = r.get('hand_protocol')
+    if hand:
+        lines += ['', f"The hand's protocol ({hand['simulated_s']:g} s simulated; the target: "
+                  'under 240 s of wall time, bit for bit equal to the offline hand loop, '
+                  '`experiments.hands.run_hand`):', '']
+        lines += table(['graph', 'wall time, s', 'x real time', 'ms per sample',
+                        'every sample the offline one, to the bit'],
+                       [[graph_label(hand) + ', composed', fmt(hand['wall_s'], 1),
+                         fmt(hand['times_real_time']), fmt(hand['ms_per_sample'], 3),
+                         'yes' if hand['bit_for_bit'] else '**no**']])
     return lines
 
 

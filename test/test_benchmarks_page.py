@@ -26,7 +26,7 @@ def _record(benchmark, minute, results):
             'finished': f'2031-05-06T10:{minute:02d}:30+02:00', 'results': results}
 
 
-def _realtime(processes, recorder, late):
+def _realtime(processes, recorder, late, rig=None):
     results = {
         'seconds': 60.0, 'processes': processes, 'recorder': recorder, 'profile': 'robust',
         'plant': {'sample_periods': 60000, 'published': 59990, 'achieved_rate_hz': 999.8,
@@ -36,6 +36,8 @@ def _realtime(processes, recorder, late):
         'controller': {'commands': 59990, 'missed_samples': 3, 'latency_mean_us': 321.0,
                        'latency_worst_us': 4321.0},
         'cpu_percent_of_one_core': {'plant': 26.4, 'controller': 27.2}}
+    if rig is not None:  # older results have no rig: rig A's
+        results.update(rig=rig, cpu_percent_total=53.6)
     if recorder:
         results['bag'] = {'samples': 59980, 'published': 59990, 'span_periods': 60000,
                           'gaps': 20, 'lost': 10}
@@ -60,7 +62,10 @@ def fake_results():
                            _lockstep_run('single_wire', False, 'composed', 0.222)],
                 'protocol_simulated_s': 240.0,
                 'protocol': [{**_lockstep_run('single_wire', True, 'composed', 0.287),
-                              'wall_s': 68.8}]}
+                              'wall_s': 68.8}],
+                'hand_protocol': {**_lockstep_run('hand', True, 'composed', 0.612),
+                                  'wall_s': 146.9, 'simulated_s': 240.0, 'bit_for_bit': True,
+                                  'times_real_time': 1.634}}
     return {
         'probe_start.json': _record('probe', 0, {'us_per_call': 23.45}),
         'core.json': _record('core', 1, {'calls': 20000, 'repeats': 7, 'us_per_call': {
@@ -73,6 +78,9 @@ def fake_results():
         'realtime_recorder.json': _record('realtime', 6, _realtime('separate', True, 102)),
         'realtime_apart.json': _record('realtime', 7, _realtime('plant-apart', True, 103)),
         'realtime_composed.json': _record('realtime', 8, _realtime('composed', True, 104)),
+        'realtime_hand.json': _record('realtime', 9, _realtime('separate', True, 105, 'hand')),
+        'realtime_hand_apart.json': _record('realtime', 10,
+                                            _realtime('plant-apart', True, 106, 'hand')),
         'lockstep.json': _record('lockstep', 9, lockstep),
         'probe_end.json': _record('probe', 15, {'us_per_call': 28.9}),
     }
@@ -126,12 +134,16 @@ def test_page_has_the_header_and_a_table_per_benchmark(tmp_path):
     assert blas[2] == ['robust', 'A N=5 Hp=3', '0.321 / 3.236 / 0.027 / –',
                        '0.654 / 3.236 / 0.027 / –']
     realtime, = tables(parts['realtime'])
-    assert [row[1] for row in realtime[2:]] == [f'{n} (0.012 %)' for n in (101, 102, 103, 104)]
+    assert [row[1] for row in realtime[2:]] == [f'{n} (0.012 %)' for n in range(101, 107)]
     assert realtime[2][6] == '(no recorder)' and realtime[3][6] == '10 of 59990'
     assert realtime[2][4] == '321 / 4321' and realtime[2][7] == 'plant 26, controller 27'
-    graphs, protocol = tables(parts['lockstep'])
+    assert realtime[6][0].startswith('the hand (5 joints, 10 wires), with the recorder, sep')
+    assert realtime[6][7] == 'plant 26, controller 27; the graph 54'
+    graphs, protocol, hand = tables(parts['lockstep'])
     assert graphs[2][1:] == ['0.543 (1.8 x real time)', '0.222 (4.5 x real time)']
     assert protocol[2] == ['rig A, 4 nodes, with the recorder', '68.8', '3.48', '0.287']
+    assert hand[2] == ['the hand (10 wires), 4 nodes, with the recorder, composed', '146.9',
+                       '1.63', '0.612', 'yes']
 
 
 def test_the_batched_rows_of_bench_core_have_a_table_of_their_own(tmp_path):
@@ -196,7 +208,7 @@ def test_all_that_is_missing_is_in_one_message(tmp_path):
         page.load([write(tmp_path / 'runs', records)])
     message = str(raised.value)
     assert message.startswith('missing benchmark results: core, ')
-    assert message.count('realtime --processes') == len(page.REALTIME_RUNS)
+    assert message.count('realtime --') == len(page.REALTIME_RUNS)
 
 
 def test_a_result_given_twice_is_an_error(tmp_path):

@@ -16,7 +16,10 @@ does.
 ``--profile`` robust (the default) or paper (the article's settings: config/paper.yaml after
 the rig's file). ``--rig`` a shipped rig (single_wire, antagonistic) or any rig file: its kind
 picks the graph and config/<kind>.yaml, the plant runs the file, and with the robust profile
-the rig-dependent settings are ``tune``'s for it.
+the rig-dependent settings are ``tune``'s for it. ``--rig hand`` (or any hand file) runs the
+hand's graph (config/hand.yaml: every joint in the identifier and the controller) on its
+240 s protocol (sim/references/hand_steps.yaml: the fingers step at times of their own) and
+prints the criteria per joint, then for the whole hand; robust profile only.
 """
 
 from __future__ import annotations
@@ -33,16 +36,19 @@ import time
 from typing import Any, TextIO, TYPE_CHECKING
 
 from . import analyze, common as cli
-from ..experiments.tuning import tune_rig
+from ..experiments.tuning import tune_hand, tune_rig
 from ..nodes.graph import Graph, RIG_NODES
 from ..scenario.files import ScenarioError
-from ..scenario.references import load_reference
+from ..scenario.hands import HandRig, load_hand
+from ..scenario.references import load_joints_reference, load_reference
 from ..scenario.rigs import load_rig, Rig
 
 if TYPE_CHECKING:
     from ..nodes.progress import PlantReports
 
 
+HAND_PROTOCOL = 'hand_steps'
+"""The hand's protocol (sim/references/hand_steps.yaml: rig B's steps per finger)."""
 PLAIN_EVERY = 10.0
 """Seconds between two progress lines when stdout is not a terminal (a pipe, a log)."""
 STALE = 5.0
@@ -190,7 +196,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = cli.Parser(prog='demo', description=__doc__,
                         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--rig', default='single_wire', metavar='NAME_OR_FILE',
-                        help='a rig in sim/rigs (single_wire, antagonistic) or a rig file')
+                        help='a rig in sim/rigs (single_wire, antagonistic, hand) or a rig file')
     parser.add_argument('--profile', choices=('robust', 'paper'), default='robust',
                         help='controller profile (default: %(default)s)')
     parser.add_argument('--duration', type=cli.positive, default=None, metavar='S',
@@ -228,12 +234,14 @@ def demo(argv: Sequence[str] | None) -> int:
     except cli.UsageError as error:
         return cli.fail('demo', error)
     try:
-        rig = cli.load_rig(args.rig)
+        rig = cli.load_any_rig(args.rig)
         args.runs.mkdir(parents=True, exist_ok=True)
     except ScenarioError as error:
         return cli.fail('demo', error)
     except OSError as error:
         return cli.fail('demo', f'--runs {args.runs}: {error.strerror or error}')
+    if isinstance(rig, HandRig):
+        return hand_demo(args, rig)
     duration = args.duration or load_reference('variable_steps').duration
     run = args.runs / f'demo_{rig.name}_{args.profile}_{datetime.now():%Y%m%d_%H%M%S}'
     bag = run / 'bag'
@@ -284,11 +292,57 @@ def demo(argv: Sequence[str] | None) -> int:
                          '--figure', str(run / 'demo.png')])
 
 
-def nodes_of(rig: Rig, shared: dict[str, Any], bag: Path,
+def hand_demo(args: argparse.Namespace, rig: HandRig) -> int:
+    """Run the hand's protocol over its graph; print each joint's criteria, then the hand's."""
+    if args.profile != 'robust':
+        return cli.fail('demo', f'--profile {args.profile}: a hand ({rig.path}) runs the '
+                                'robust profile only (config/hand.yaml)')
+    protocol = load_joints_reference(HAND_PROTOCOL)
+    duration = args.duration or protocol.duration
+    run = args.runs / f'demo_{rig.name}_{args.profile}_{datetime.now():%Y%m%d_%H%M%S}'
+    bag = run / 'bag'
+    print(f'demo: hand {rig.name} ({rig.path}): {len(rig.joints)} joints '
+          f'({", ".join(rig.joint_names)}), {len(rig.wires)} wires, robust profile, '
+          f"{duration:g} s of the hand's protocol ({protocol.name}) in lockstep, ROS domain "
+          f'{args.domain_id} (localhost only); logs and bag in {run}', flush=True)
+    shared: dict[str, Any] = {'time_mode': 'lockstep', 'joints': list(rig.joint_names)}
+    if rig.path.resolve() != load_hand('hand').path.resolve():  # config/ has the shipped one's
+        try:
+            tuned = tune_hand(rig).settings()
+        except (ValueError, ArithmeticError) as error:
+            return cli.fail('demo', f'cannot tune {rig.path}: {error}')
+        shared.update(tuned)
+        print('demo: tuned for this hand: ' + ', '.join(f'{k} {v:g}' for k, v in tuned.items()))
+    nodes = nodes_of(rig, shared, bag, duration, 4)
+    nodes['antagonistic_split']['rig'] = str(rig.path)
+    nodes['reference_generator']['profile'] = HAND_PROTOCOL
+    start = time.monotonic()
+    progress = Progress(float(duration))
+    printer = ProgressPrinter(sys.stdout, start=start)
+    try:
+        codes, failures = run_graph(args, [Graph.config('hand')], nodes, run, progress, printer)
+    except KeyboardInterrupt:
+        printer.end()
+        print(f'demo: interrupted; the nodes were stopped; logs in {run / "logs"}',
+              file=sys.stderr)
+        return 130
+    elapsed = time.monotonic() - start
+    failed = {label: code for label, code in codes.items() if code != 0}
+    print(f'{duration:g} s simulated in {elapsed:.0f} s of wall time; exit codes: '
+          + ', '.join(f'{label} {code}' for label, code in codes.items()))
+    if failed or not bag.exists():
+        print(f'demo: failed ({failed}); logs in {run / "logs"}', file=sys.stderr)
+        print(failures, file=sys.stderr)
+        return 1
+    print(f'analyze {bag}:', flush=True)
+    return analyze.main([str(bag), '--rig', str(rig.path), '--figure', str(run / 'demo.png')])
+
+
+def nodes_of(rig: Rig | HandRig, shared: dict[str, Any], bag: Path,
              duration: float, listeners: int) -> dict[str, dict[str, Any]]:
     """Return the parameter overrides of each node of the rig's graph, in start order."""
     nodes = {}
-    for name in RIG_NODES[rig.kind]:
+    for name in RIG_NODES[rig.kind]:  # a hand file's kind: hand
         params = dict(shared)
         if name == 'recorder':
             params.update(output=str(bag), use_sim_time=True)
