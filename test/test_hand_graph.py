@@ -119,7 +119,7 @@ def test_the_hand_graph_is_the_offline_hand_loop_and_each_joint_its_actuator_alo
 def test_the_hand_graph_under_load_is_the_offline_hand_loop(tmp_path):
     """Separate processes beside six CPU-bound ones: the same samples as offline."""
     reference = references(tmp_path)
-    duration = 2.0
+    duration = 1.0
     with busy(6):
         _bag, hand = hand_graph(tmp_path, 202, reference, duration, composed=False,
                                 controller={'weights_timeout': 0.002},

@@ -101,18 +101,27 @@ def test_reference_from_outside_is_tracked_on_rig_a(tmp_path):
 
 
 def test_rig_b_graph_splits_the_command_by_sign_and_tracks_both_ways(tmp_path):
-    """Rig B (robust profile, config/): +0.5 mm then -0.5 mm, each reached within 10 s."""
+    """
+    Rig B (robust profile, config/): +0.5 mm then -0.5 mm, each reached within 10 s.
+
+    The six nodes in one process (``composed``: the same samples as separate processes, which
+    the lockstep tests of rig A and of the hand check), so that 20 s of rig B take a third of
+    the time.
+    """
     domain = 112
     bag = tmp_path / 'bag'
     with Graph(domain, Graph.config('antagonistic'), log_dir=tmp_path / 'logs') as graph:
-        lockstep_run(graph, [
-            ('recorder', {'output': str(bag), 'use_sim_time': True,
-                          'topics': ['joint_states', 'voltage_command', 'voltage_left',
-                                     'voltage_right', 'reference']}),
-            ('identifier', {}), ('controller', {}), ('antagonistic_split', {}),
-            ('reference_generator', {'levels': [0.5e-3, -0.5e-3], 'step_duration': 10.0,
-                                     'scale': 1.0, 'offset': 0.0}),
-        ], {'duration': 20.0}, listeners=4, wall_limit=300.0)
+        process = graph.start_composed({
+            'recorder': {'time_mode': 'lockstep', 'output': str(bag), 'use_sim_time': True,
+                         'topics': ['joint_states', 'voltage_command', 'voltage_left',
+                                    'voltage_right', 'reference']},
+            'identifier': {'time_mode': 'lockstep'}, 'controller': {'time_mode': 'lockstep'},
+            'antagonistic_split': {'time_mode': 'lockstep'},
+            'reference_generator': {'time_mode': 'lockstep', 'levels': [0.5e-3, -0.5e-3],
+                                    'step_duration': 10.0, 'scale': 1.0, 'offset': 0.0},
+            'plant': {'time_mode': 'lockstep', 'duration': 20.0, 'wait_for_subscribers': 4,
+                      'start_delay': 0.5}}, label='plant')
+        assert process.wait(timeout=300.0) == 0, graph.log_tail('plant')
     from rosbags.highlevel import AnyReader
     with AnyReader([bag]) as reader:
         series = {}
