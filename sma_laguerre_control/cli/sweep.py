@@ -315,7 +315,9 @@ def main(argv: Sequence[str] | None = None) -> int:
           f'{args.processes} processes', flush=True)
     start = time.perf_counter()
     results: list[ex.Result | None] = [None] * len(runs)
-    with multiprocessing.Pool(args.processes) as pool:
+    # forkserver, not fork: a process with threads (DDS's, where rclpy ran) forked mid-lock
+    # leaves a child that waits for ever; the forkserver forks from a process of one thread
+    with multiprocessing.get_context('forkserver').Pool(args.processes) as pool:
         for done, (index, result) in enumerate(pool.imap_unordered(_run, enumerate(runs))):
             results[index] = result
             m = result.means
