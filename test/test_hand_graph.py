@@ -90,32 +90,6 @@ def assert_joint_is_offline(signals, offline, k):
     np.testing.assert_array_equal(signals.reference[:n], offline.reference[:, k])
 
 
-def test_the_hand_graph_is_the_offline_hand_loop_and_each_joint_its_actuator_alone(tmp_path):
-    """Lockstep, one process: every sample of every joint is the offline one, to the bit."""
-    reference = references(tmp_path)
-    duration = 6.0
-    _bag, hand = hand_graph(tmp_path, 201, reference, duration)
-    assert hand.names == FINGERS and not hand.missing and not hand.duplicates
-    assert hand.wire_voltages.shape[1] == 10
-    offline = run_hand(reference=reference, duration=duration)
-    settings, guards = hand_settings()
-    rig = load_hand('hand')
-    seeds = joint_seeds(0, len(FINGERS))
-    for k, name in enumerate(FINGERS):
-        signals = hand.joints[name]
-        assert_joint_is_offline(signals, offline, k)
-        # the finger alone: its rig, its sensor's seed, its settings, one ClosedLoop
-        joint = rig.joints[k].rig
-        alone = ClosedLoop(settings[k], DT, guards[k]).run(
-            MeasuredPlant(joint.build(), joint.make_sensor(seeds[k])), offline.reference[:, k])
-        np.testing.assert_array_equal(alone.output, signals.output[:-1])
-        np.testing.assert_array_equal(alone.command, signals.applied[1:])
-        rows = analysis.steps(signals.time[:-1], signals.reference[:-1], signals.output[:-1])
-        assert len(rows) == 4 if k < 3 else len(rows) >= 3  # the fingers step at their times
-        assert rows == analysis.steps(signals.time[:-1], alone.reference, alone.output)
-        assert np.all(np.abs(signals.applied) <= 3.0)
-
-
 def test_the_hand_graph_under_load_is_the_offline_hand_loop(tmp_path):
     """Separate processes beside six CPU-bound ones: the same samples as offline."""
     reference = references(tmp_path)
@@ -145,13 +119,17 @@ def test_an_over_temperature_trip_on_one_wire_leaves_the_other_joints_as_they_we
     """
     The thumb held beyond its reach: 3 V on its right wire until the plant's safety cuts it.
 
-    The plant's safety layer judges each wire apart: the thumb's right wire trips (0 V
-    applied while 3 V is commanded, ERROR on the thumb's /diagnostics), and every other joint
-    is, sample for sample, what the offline hand loop gives, where no wire is ever cut.
+    Lockstep, one process. The plant's safety layer judges each wire apart: the thumb's right
+    wire trips (0 V applied while 3 V is commanded; the plant's /diagnostics name the wire),
+    and every other joint is, sample for sample, what the offline hand loop gives (where no
+    wire is ever cut), and what its finger alone gives: a ``ClosedLoop`` of its rig, its
+    sensor's seed and its settings.
     """
     reference = references(tmp_path, thumb=2e-3)
     duration = 14.0
     bag, hand = hand_graph(tmp_path, 203, reference, duration)
+    assert hand.names == FINGERS and not hand.missing and not hand.duplicates
+    assert hand.wire_voltages.shape[1] == 10
     offline = run_hand(reference=reference, duration=duration)
     thumb = hand.joints['thumb']
     cut = (thumb.applied == 0.0) & (np.interp(thumb.time, thumb.command_time,
@@ -163,10 +141,23 @@ def test_an_over_temperature_trip_on_one_wire_leaves_the_other_joints_as_they_we
     values = {kv.key: kv.value for kv in plant[-1].values}
     assert int(values['over-temperature trips']) >= 1, values
     assert 'thumb_right' in values['last safety trip'], values
+    settings, guards = hand_settings()
+    rig = load_hand('hand')
+    seeds = joint_seeds(0, len(FINGERS))
     for k, name in enumerate(FINGERS[1:], start=1):
-        assert_joint_is_offline(hand.joints[name], offline, k)
+        signals = hand.joints[name]
+        assert_joint_is_offline(signals, offline, k)
         statuses = plant_statuses(bag, name)
         assert statuses and all(s.level == 0 for s in statuses), statuses[-1:]
+        joint = rig.joints[k].rig
+        alone = ClosedLoop(settings[k], DT, guards[k]).run(
+            MeasuredPlant(joint.build(), joint.make_sensor(seeds[k])), offline.reference[:, k])
+        np.testing.assert_array_equal(alone.output, signals.output[:-1])
+        np.testing.assert_array_equal(alone.command, signals.applied[1:])
+        rows = analysis.steps(signals.time[:-1], signals.reference[:-1], signals.output[:-1])
+        assert len(rows) == 4  # each finger's four levels, at its own times
+        assert rows == analysis.steps(signals.time[:-1], alone.reference, alone.output)
+        assert np.all(np.abs(signals.applied) <= 3.0)
 
 
 class FaultySensors:
