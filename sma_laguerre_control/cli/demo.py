@@ -268,28 +268,9 @@ def demo(argv: Sequence[str] | None) -> int:
             print('demo: tuned for this rig: '
                   + ', '.join(f'{k} {v:g}' for k, v in tuned.items()))
     listeners = 4  # joint_states subscribers: recorder, identifier, controller, reference
-    start = time.monotonic()
-    progress = Progress(float(duration))
-    printer = ProgressPrinter(sys.stdout, start=start)
-    try:
-        codes, failures = run_graph(args, files, nodes_of(rig, shared, bag, duration, listeners),
-                                    run, progress, printer)
-    except KeyboardInterrupt:
-        printer.end()
-        print(f'demo: interrupted; the nodes were stopped; logs in {run / "logs"}',
-              file=sys.stderr)
-        return 130
-    elapsed = time.monotonic() - start
-    failed = {label: code for label, code in codes.items() if code != 0}
-    print(f'{duration:g} s simulated in {elapsed:.0f} s of wall time; exit codes: '
-          + ', '.join(f'{label} {code}' for label, code in codes.items()))
-    if failed or not bag.exists():
-        print(f'demo: failed ({failed}); logs in {run / "logs"}', file=sys.stderr)
-        print(failures, file=sys.stderr)
-        return 1
-    print(f'analyze {bag}:', flush=True)
-    return analyze.main([str(bag), *model_args, '--rig', str(rig.path),
-                         '--figure', str(run / 'demo.png')])
+    nodes = nodes_of(rig, shared, bag, duration, listeners)
+    return run_and_analyze(args, files, nodes, run, duration,
+                           [*model_args, '--rig', str(rig.path)])
 
 
 def hand_demo(args: argparse.Namespace, rig: HandRig) -> int:
@@ -316,11 +297,20 @@ def hand_demo(args: argparse.Namespace, rig: HandRig) -> int:
     nodes = nodes_of(rig, shared, bag, duration, 4)
     nodes['antagonistic_split']['rig'] = str(rig.path)
     nodes['reference_generator']['profile'] = HAND_PROTOCOL
+    return run_and_analyze(args, [Graph.config('hand')], nodes, run, duration,
+                           ['--rig', str(rig.path)])
+
+
+def run_and_analyze(args: argparse.Namespace, files: list[Path],
+                    nodes: dict[str, dict[str, Any]], run: Path, duration: float,
+                    analyze_args: list[str]) -> int:
+    """Run the graph with the progress line, then analyze its bag (run/bag) with a figure."""
+    bag = run / 'bag'
     start = time.monotonic()
     progress = Progress(float(duration))
     printer = ProgressPrinter(sys.stdout, start=start)
     try:
-        codes, failures = run_graph(args, [Graph.config('hand')], nodes, run, progress, printer)
+        codes, failures = run_graph(args, files, nodes, run, progress, printer)
     except KeyboardInterrupt:
         printer.end()
         print(f'demo: interrupted; the nodes were stopped; logs in {run / "logs"}',
@@ -335,7 +325,7 @@ def hand_demo(args: argparse.Namespace, rig: HandRig) -> int:
         print(failures, file=sys.stderr)
         return 1
     print(f'analyze {bag}:', flush=True)
-    return analyze.main([str(bag), '--rig', str(rig.path), '--figure', str(run / 'demo.png')])
+    return analyze.main([str(bag), *analyze_args, '--figure', str(run / 'demo.png')])
 
 
 def nodes_of(rig: Rig | HandRig, shared: dict[str, Any], bag: Path,

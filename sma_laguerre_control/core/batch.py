@@ -1324,6 +1324,7 @@ class BatchFront:
         """The sample guard of each joint."""
         self._between = HOLD if hold_command else LATEST
         self.tick = False
+        self.bad = 0
         """Whether the last sample was a model tick (for all joints)."""
         self._identify = np.zeros(k, dtype=bool)
         self._status = np.zeros(k, dtype=np.int64)
@@ -1366,6 +1367,8 @@ class BatchFront:
             bad |= judged
             good_y[j] = guard.measurement
             good_u[j] = guard.applied
+        self.bad = bad
+        """Whether a guard judged the last sample of a joint not GOOD (0: all GOOD)."""
         tick = self.model.observe(stamp_ns, good_u, good_y)
         self.tick = tick
         action = self._action

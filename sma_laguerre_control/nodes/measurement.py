@@ -18,7 +18,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..contract import float64_multiarray, joint_state_first, joint_state_layout
+from ..contract import (
+    float64_multiarray, joint_state_arrays, joint_state_first, joint_state_layout)
 
 _STAMP = struct.Struct('<iI')
 _DOUBLE = struct.Struct('<d')
@@ -77,6 +78,28 @@ def read_weights(data: bytes) -> tuple[int, Sequence[float]] | None:
     if message is None:
         return None
     return message.layout.data_offset, message.data
+
+
+def read_joints(data: bytes, positions: list[float],
+                efforts: list[float] | None) -> tuple[int, int] | None:
+    """
+    Read a JointState of K joints into ``positions`` (and ``efforts``): its (sec, nanosec).
+
+    Raw where it can (``contract.joint_state_arrays``, no allocation), else deserialised; None
+    if it is not a message of ``len(positions)`` positions (and as many efforts).
+    """
+    stamp = joint_state_arrays(data, positions, efforts)
+    if stamp is not None:
+        return stamp
+    message = deserialised(data, JointState)
+    k = len(positions)
+    if message is None or len(message.position) != k or (
+            efforts is not None and len(message.effort) != k):
+        return None
+    positions[:] = message.position
+    if efforts is not None:
+        efforts[:] = message.effort
+    return message.header.stamp.sec, message.header.stamp.nanosec
 
 
 def deserialised(data: bytes, kind: Any) -> Any:

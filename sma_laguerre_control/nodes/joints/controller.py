@@ -28,12 +28,12 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from .settings import Joints
 from ..diagnostics import Diagnostics, ERROR, OK, WARN
-from ..measurement import deserialised, read_weights
+from ..measurement import read_joints, read_weights
 from ..parameters import ConfigurationError, ParameterizedNode
 from ..process import wall_timer
 from ..qos import REFERENCE_QOS, SAMPLE_QOS
 from ...contract import (
-    array_dimension, JOINT_COMMANDS, JOINT_REFERENCES, joint_state_arrays, JOINTS_LABEL,
+    array_dimension, JOINT_COMMANDS, JOINT_REFERENCES, JOINTS_LABEL,
     MEASUREMENT, nanoseconds, REFERENCE_STAMPED, seconds, unpack_weights, WEIGHTS)
 from ...core.joints import make_batch_front, make_batch_law
 from ...core.lockstep import JointsStatistics, JointsSync
@@ -140,13 +140,9 @@ class JointsController:
         np.copyto(self.reference, values, where=valid)
 
     def _on_stamped(self, data: bytes) -> None:
-        stamp = joint_state_arrays(data, self._stamped_positions, None)
+        stamp = read_joints(data, self._stamped_positions, None)
         if stamp is None:
-            message = deserialised(data, JointState)
-            if message is None or len(message.position) != self.joints.k:
-                return
-            self._stamped_positions[:] = message.position
-            stamp = (message.header.stamp.sec, message.header.stamp.nanosec)
+            return
         values = np.asarray(self._stamped_positions)
         valid = self._valid_references(values)
         np.copyto(self._timed_valid, values, where=valid)
@@ -167,20 +163,8 @@ class JointsController:
         if self.sync.ready():
             self._compute()
 
-    def _read(self, data: bytes) -> tuple[int, int] | None:
-        stamp = joint_state_arrays(data, self._positions, self._efforts)
-        if stamp is not None:
-            return stamp
-        message = deserialised(data, JointState)
-        k = self.joints.k
-        if message is None or len(message.position) != k or len(message.effort) != k:
-            return None
-        self._positions[:] = message.position
-        self._efforts[:] = message.effort
-        return message.header.stamp.sec, message.header.stamp.nanosec
-
     def _on_sample(self, data: bytes) -> None:
-        read = self._read(data)
+        read = read_joints(data, self._positions, self._efforts)
         if read is None:
             return
         sec, nanosec = read
@@ -225,7 +209,7 @@ class JointsController:
             data[j] = command[j]
         self._publisher.publish(self._message)
         self.stats.count_joints(self.law.status, monotonic() - self._received_at)
-        if any(status != GOOD for status in self.front.status):
+        if self.front.bad:
             self._guard_events()
 
     def _guard_events(self) -> None:

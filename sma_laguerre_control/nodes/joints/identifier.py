@@ -23,11 +23,11 @@ from std_srvs.srv import Trigger
 
 from .settings import Joints
 from ..diagnostics import Diagnostics, ERROR, OK, WARN
-from ..measurement import deserialised
+from ..measurement import read_joints
 from ..parameters import ConfigurationError, ParameterizedNode
 from ..qos import SAMPLE_QOS
 from ...contract import (
-    joint_state_arrays, MEASUREMENT, nanoseconds, seconds, WEIGHTS, weights_dimensions,
+    MEASUREMENT, nanoseconds, seconds, WEIGHTS, weights_dimensions,
     WEIGHTS_OFFSET)
 from ...core.joints import make_batch_front, make_batch_identifier
 
@@ -72,6 +72,7 @@ class JointsIdentifier:
         self.out_of_order = 0
         self.resets = 0
         self._error_sq = np.zeros(k)
+        self._square = np.zeros(k)  # a tick's squared errors (no allocation per tick)
         self._error_count = 0
         node.get_logger().info(
             f'{k} joints ({", ".join(self.joints.names)}): one batch of DF-RLS estimates, '
@@ -85,23 +86,10 @@ class JointsIdentifier:
         for i in range(flat.shape[0]):
             data[WEIGHTS_OFFSET + i] = flat[i]
 
-    def _read(self, data: bytes) -> tuple[int, int] | None:
-        """Read the sample's stamp, positions and efforts into the node's buffers, or None."""
-        stamp = joint_state_arrays(data, self._positions, self._efforts)
-        if stamp is not None:
-            return stamp
-        message = deserialised(data, JointState)
-        k = self.joints.k
-        if message is None or len(message.position) != k or len(message.effort) != k:
-            self.refused += 1  # not a sample of these K joints
-            return None
-        self._positions[:] = message.position
-        self._efforts[:] = message.effort
-        return message.header.stamp.sec, message.header.stamp.nanosec
-
     def _on_sample(self, data: bytes) -> None:
-        stamp = self._read(data)
+        stamp = read_joints(data, self._positions, self._efforts)
         if stamp is None:
+            self.refused += 1  # not a sample of these K joints
             return
         sec, nanosec = stamp
         stamp_ns = nanoseconds(sec, nanosec)
@@ -125,7 +113,8 @@ class JointsIdentifier:
                 rls = self.rls
                 rls.update(self.model.state, self.model.output, mask)
                 error = rls.prediction_error
-                self._error_sq += np.where(mask, error * error, 0.0)
+                np.multiply(error, error, out=self._square)
+                np.add(self._error_sq, self._square, out=self._error_sq, where=mask)
                 self._error_count += 1
                 self._pack()
         self._message.data[0] = seconds(sec, nanosec)
